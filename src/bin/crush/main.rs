@@ -1,0 +1,124 @@
+//! `crush`: run, validate and benchmark rapier-crush scenarios (`contract.md`).
+
+mod bench;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use rapier_crush::io::{create_run_dir, write_json};
+use rapier_crush::scenario::{Kind, Scenario};
+use rapier_crush::scene::run_impact;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "crush",
+    version,
+    about = "Crushable granular DEM (McDowell & de Bono 2013)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario file; results go to DIR (default runs/<scenario name>).
+    Run {
+        /// The scenario (JSON).
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override the scenario's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Check a scenario without running it.
+    Validate {
+        /// The scenario (JSON).
+        file: PathBuf,
+    },
+    /// Throughput benchmarks (particle-steps per second).
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Validate { file } => {
+            let s = Scenario::from_file(&file)?;
+            println!("{}: valid {} scenario", file.display(), kind_name(&s.kind));
+            Ok(())
+        }
+        Command::Run {
+            file,
+            out,
+            threads,
+            seed,
+        } => {
+            set_threads(threads)?;
+            let mut s = Scenario::from_file(&file)?;
+            if let Some(seed) = seed {
+                s.common.seed = seed;
+            }
+            let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
+            create_run_dir(&dir)?;
+            run_scenario(&s, &dir).with_context(|| format!("running {}", file.display()))?;
+            println!("results in {}", dir.display());
+            Ok(())
+        }
+        Command::Bench(args) => {
+            set_threads(args.threads)?;
+            bench::run(&args)
+        }
+    }
+}
+
+fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
+    match &s.kind {
+        Kind::Impact(spec) => {
+            let setup = spec.setup(&s.common)?;
+            let started = std::time::Instant::now();
+            let summary = run_impact(&setup, s.common.dem_config())?;
+            write_json(&dir.join("summary.json"), &summary)?;
+            eprintln!(
+                "impact: {} steps of {:.3e} s, {} contact episodes, {:.2} s wall",
+                summary.steps,
+                summary.time_step,
+                summary.contacts.len(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn kind_name(k: &Kind) -> &'static str {
+    match k {
+        Kind::Impact(_) => "impact",
+    }
+}
+
+fn set_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(n) = threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("configuring the thread pool")?;
+    }
+    Ok(())
+}

@@ -1,0 +1,37 @@
+//! # rapier-crush
+//!
+//! Crushable granular material for the discrete element method, after McDowell & de Bono
+//! (2013), *On the micro mechanics of one-dimensional normal compression*.
+//!
+//! * [`contact_law`]: Hertz–Mindlin contacts with damping, shared by every solver;
+//! * [`solver`]: the project's own explicit DEM solver ([`DemSolver`]);
+//! * [`walls`]: planes, circular platens and cylinders with exact distances;
+//! * [`neighbor`]: hierarchical-grid Verlet lists that stay fast at 1000:1 size ratios;
+//! * [`stress`]: each particle's average stress tensor and octahedral shear stress;
+//! * [`contacts`]: the narrow interface through which stress and breakage see contacts;
+//! * [`scenario`], [`scene`], [`io`]: scenario files, the scenes built from them, and
+//!   their outputs.
+//!
+//! All quantities are SI (m, s, kg, N, Pa) in f64.
+
+pub mod contact_law;
+pub mod contacts;
+pub mod io;
+pub mod material;
+pub mod math;
+pub mod neighbor;
+pub mod particles;
+pub mod scenario;
+pub mod scene;
+pub mod solver;
+pub mod stress;
+pub mod walls;
+
+pub use contact_law::{ContactLaw, Damping};
+pub use contacts::{ContactRecord, ContactSource, Partner};
+pub use material::{Material, WallMaterial};
+pub use math::{Matrix, Real, Vector};
+pub use particles::{ParticleStore, Sphere};
+pub use solver::{DemConfig, DemSolver, TimeStep};
+pub use stress::PrincipalStress;
+pub use walls::{Wall, WallShape};

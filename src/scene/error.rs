@@ -1,0 +1,20 @@
+//! Errors raised while a scene runs.
+
+use thiserror::Error;
+
+/// Why a running scene stopped.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    /// The state became non-finite or left its container: the time step is too large for
+    /// the stiffness and speeds present, or the input was unphysical.
+    #[error("numerical instability: {0}")]
+    Unstable(String),
+    /// Writing results failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}

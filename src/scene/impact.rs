@@ -1,0 +1,191 @@
+//! The impact scene: spheres and walls run for a fixed time, with every contact episode
+//! recorded (duration, peak overlap, peak normal force) and each particle's peak
+//! octahedral shear stress.
+
+use super::error::SceneError;
+use crate::contacts::{ContactSource, Partner};
+use crate::math::Matrix;
+use crate::scenario::ImpactSetup;
+use crate::solver::{DemConfig, DemSolver};
+use crate::stress::{octahedral_shear, particle_stresses};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// How often (in steps) the state is checked for non-finite values.
+const FINITE_CHECK_INTERVAL: u64 = 1000;
+
+/// One contact from first touch to separation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactEpisode {
+    /// The particle (input index).
+    pub particle: usize,
+    /// The other particle, for a particle–particle contact.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub other_particle: Option<usize>,
+    /// The wall, for a particle–wall contact.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall: Option<usize>,
+    /// Time of first touch (s), interpolated within the step from the approach speed.
+    pub start_time: f64,
+    /// Contact duration (s); up to the end of the run if still touching.
+    pub duration: f64,
+    /// Whether the bodies had separated before the run ended.
+    pub ended: bool,
+    /// Largest overlap (m).
+    pub max_overlap: f64,
+    /// Largest normal force (N).
+    pub max_normal_force: f64,
+}
+
+/// Final state of one particle.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ParticleOutcome {
+    /// Final velocity (m/s).
+    pub velocity: [f64; 3],
+    /// Final angular velocity (rad/s).
+    pub angular_velocity: [f64; 3],
+    /// Peak octahedral shear stress over the run (Pa), from the average stress tensor.
+    pub max_octahedral_shear: f64,
+}
+
+/// Everything an impact run produces (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ImpactSummary {
+    /// Time step used (s).
+    pub time_step: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Contact episodes in order of first touch.
+    pub contacts: Vec<ContactEpisode>,
+    /// Particles in input order.
+    pub particles: Vec<ParticleOutcome>,
+    /// Kinetic energy at the start and at the end (J).
+    pub kinetic_energy: [f64; 2],
+}
+
+struct Open {
+    episode: usize,
+    overlap: f64,
+    separation_speed: f64,
+    seen: bool,
+}
+
+/// Runs an impact setup with the `dem` solver.
+pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummary, SceneError> {
+    let mut dem = DemSolver::new(setup.materials.clone(), config);
+    for s in &setup.spheres {
+        dem.add_particle(*s);
+    }
+    for w in &setup.walls {
+        dem.add_wall(*w);
+    }
+    dem.prepare();
+    let ke0 = dem.particles().kinetic_energy();
+    let mut episodes: Vec<ContactEpisode> = Vec::new();
+    let mut open: HashMap<(usize, Partner), Open> = HashMap::new();
+    let mut stresses: Vec<Matrix> = Vec::new();
+    let mut max_q = vec![0.0_f64; setup.spheres.len()];
+    while dem.time() < setup.duration {
+        dem.step();
+        if dem.steps() % FINITE_CHECK_INTERVAL == 0 {
+            dem.check_finite().map_err(SceneError::Unstable)?;
+        }
+        track_contacts(&dem, &mut episodes, &mut open);
+        particle_stresses(dem.particles(), &dem, &mut stresses);
+        for (q, s) in max_q.iter_mut().zip(&stresses) {
+            *q = q.max(octahedral_shear(s));
+        }
+    }
+    dem.check_finite().map_err(SceneError::Unstable)?;
+    for o in open.values() {
+        let e = &mut episodes[o.episode];
+        e.duration = dem.time() - e.start_time;
+    }
+    let p = dem.particles();
+    Ok(ImpactSummary {
+        time_step: dem.dt(),
+        steps: dem.steps(),
+        contacts: episodes,
+        particles: (0..p.len())
+            .map(|i| ParticleOutcome {
+                velocity: p.velocity[i].into(),
+                angular_velocity: p.angular_velocity[i].into(),
+                max_octahedral_shear: max_q[i],
+            })
+            .collect(),
+        kinetic_energy: [ke0, p.kinetic_energy()],
+    })
+}
+
+/// Opens, updates and closes contact episodes after a step. Touch and separation times
+/// are placed inside the step by extrapolating the overlap linearly with the normal
+/// relative speed, which is exact to O(dt²) because the Hertz force vanishes at δ = 0.
+fn track_contacts(
+    dem: &DemSolver,
+    episodes: &mut Vec<ContactEpisode>,
+    open: &mut HashMap<(usize, Partner), Open>,
+) {
+    let (t, p) = (dem.time(), dem.particles());
+    for o in open.values_mut() {
+        o.seen = false;
+    }
+    dem.for_each_contact(&mut |c| {
+        let partner_velocity = match c.partner {
+            Partner::Particle(j) => p.velocity[j],
+            Partner::Wall(w) => dem.walls()[w].velocity,
+        };
+        // Rotation adds nothing along n for spheres: ω × (l n) ⊥ n.
+        let separation_speed = (partner_velocity - p.velocity[c.particle]).dot(&c.normal);
+        let normal_force = -c.force.dot(&c.normal);
+        let o = open.entry((c.particle, c.partner)).or_insert_with(|| {
+            let start = if separation_speed < 0.0 {
+                t - (c.overlap / -separation_speed).min(dem.dt())
+            } else {
+                t - 0.5 * dem.dt()
+            };
+            episodes.push(ContactEpisode {
+                particle: c.particle,
+                other_particle: match c.partner {
+                    Partner::Particle(j) => Some(j),
+                    Partner::Wall(_) => None,
+                },
+                wall: match c.partner {
+                    Partner::Wall(w) => Some(w),
+                    Partner::Particle(_) => None,
+                },
+                start_time: start,
+                duration: 0.0,
+                ended: false,
+                max_overlap: 0.0,
+                max_normal_force: 0.0,
+            });
+            Open {
+                episode: episodes.len() - 1,
+                overlap: 0.0,
+                separation_speed: 0.0,
+                seen: true,
+            }
+        });
+        o.seen = true;
+        o.overlap = c.overlap;
+        o.separation_speed = separation_speed;
+        let e = &mut episodes[o.episode];
+        e.max_overlap = e.max_overlap.max(c.overlap);
+        e.max_normal_force = e.max_normal_force.max(normal_force);
+    });
+    open.retain(|_, o| {
+        if o.seen {
+            return true;
+        }
+        let e = &mut episodes[o.episode];
+        let last = t - dem.dt();
+        let end = if o.separation_speed > 0.0 {
+            last + (o.overlap / o.separation_speed).min(dem.dt())
+        } else {
+            last + 0.5 * dem.dt()
+        };
+        e.duration = end - e.start_time;
+        e.ended = true;
+        false
+    });
+}

@@ -1,0 +1,79 @@
+//! Settings of the explicit DEM solver.
+
+use super::timestep::TimeStep;
+use crate::contact_law::Damping;
+use crate::math::Vector;
+
+/// Configuration of a [`DemSolver`](super::DemSolver), built with chained setters.
+///
+/// ```
+/// use rapier_crush::{DemConfig, Damping, TimeStep, Vector};
+/// let config = DemConfig::default()
+///     .with_gravity(Vector::new(0.0, 0.0, -9.81))
+///     .with_damping(Damping::Viscous { restitution: 0.5 })
+///     .with_friction(0.5)
+///     .with_time_step(TimeStep::Safety(0.2));
+/// assert_eq!(config.particle_friction, 0.5);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DemConfig {
+    /// Gravitational acceleration (m/s²). Default: none.
+    pub gravity: Vector,
+    /// Damping model. Default: none.
+    pub damping: Damping,
+    /// Particle–particle Coulomb friction μ. Default: 0 (then no tangential history).
+    pub particle_friction: f64,
+    /// Time-step rule. Default: 0.2 × the smallest Rayleigh time.
+    pub time_step: TimeStep,
+    /// Density scaling to this target time step (s), PFC-style; `None` (default) is off.
+    /// Only the inertial mass is scaled, so gravity and mass balance stay physical.
+    pub density_scaling: Option<f64>,
+    /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
+    pub skin_fraction: f64,
+}
+
+impl Default for DemConfig {
+    fn default() -> Self {
+        Self {
+            gravity: Vector::zeros(),
+            damping: Damping::None,
+            particle_friction: 0.0,
+            time_step: TimeStep::default(),
+            density_scaling: None,
+            skin_fraction: 0.1,
+        }
+    }
+}
+
+impl DemConfig {
+    /// Sets gravity (m/s²).
+    pub fn with_gravity(mut self, g: Vector) -> Self {
+        self.gravity = g;
+        self
+    }
+    /// Sets the damping model.
+    pub fn with_damping(mut self, d: Damping) -> Self {
+        self.damping = d;
+        self
+    }
+    /// Sets particle–particle friction.
+    pub fn with_friction(mut self, mu: f64) -> Self {
+        self.particle_friction = mu;
+        self
+    }
+    /// Sets the time-step rule.
+    pub fn with_time_step(mut self, t: TimeStep) -> Self {
+        self.time_step = t;
+        self
+    }
+    /// Enables density scaling to `target_dt` (s).
+    pub fn with_density_scaling(mut self, target_dt: f64) -> Self {
+        self.density_scaling = Some(target_dt);
+        self
+    }
+    /// Sets the Verlet skin fraction.
+    pub fn with_skin_fraction(mut self, f: f64) -> Self {
+        self.skin_fraction = f;
+        self
+    }
+}

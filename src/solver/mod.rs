@@ -1,0 +1,10 @@
+//! The explicit DEM solver (`dem`, the fast default) and its time-step rules.
+
+mod config;
+mod dem;
+mod parallel;
+pub mod timestep;
+
+pub use config::DemConfig;
+pub use dem::DemSolver;
+pub use timestep::TimeStep;
