@@ -20,6 +20,7 @@ pub mod io;
 pub mod material;
 pub mod math;
 pub mod neighbor;
+pub mod packing;
 pub mod particles;
 pub mod scenario;
 pub mod scene;

@@ -104,6 +104,27 @@ impl ParticleStore {
         self.id.swap_remove(i);
     }
 
+    /// Reorders the particles so that new index k holds old particle `order[k]`.
+    /// `order` must be a permutation of 0..len.
+    pub fn permute(&mut self, order: &[usize]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            *v = order.iter().map(|&k| v[k]).collect();
+        }
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.angular_velocity, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.material, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.mass_scale, order);
+        apply(&mut self.id, order);
+    }
+
+    /// Index of the particle with stable id `id`, if present (O(n)).
+    pub fn index_of(&self, id: u64) -> Option<usize> {
+        self.id.iter().position(|&x| x == id)
+    }
+
     /// Inertial mass of particle `i`: true mass times the density-scaling factor (kg).
     #[inline]
     pub fn inertial_mass(&self, i: usize) -> f64 {

@@ -9,7 +9,7 @@ use super::hgrid::{self, SearchStats};
 use crate::math::Vector;
 use std::collections::HashMap;
 
-/// Candidate contact pairs, their tangential history, and the adjacency of each particle.
+/// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default)]
 pub struct PairList {
     /// Candidate pairs (i, j), i < j, sorted.
@@ -19,25 +19,23 @@ pub struct PairList {
     /// Stable particle ids of each pair at build time, to carry history across rebuilds
     /// in which particles are renumbered (breakage).
     keys: Vec<(u64, u64)>,
-    /// For each particle, the indices of its pairs in increasing order (CSR layout).
-    adjacency_start: Vec<u32>,
-    adjacency: Vec<u32>,
     reference: Vec<Vector>,
+    reference_radius: Vec<f64>,
     skin: Vec<f64>,
     stats: SearchStats,
     builds: usize,
 }
 
 impl PairList {
-    /// Whether any particle has moved farther than its skin since the last build, or the
-    /// particle set has changed size.
-    pub fn is_stale(&self, position: &[Vector]) -> bool {
+    /// Whether any particle has used up its skin since the last build, by moving or by
+    /// growing (radius expansion), or the particle set has changed size.
+    pub fn is_stale(&self, position: &[Vector], radius: &[f64]) -> bool {
         position.len() != self.reference.len()
-            || position
-                .iter()
-                .zip(&self.reference)
-                .zip(&self.skin)
-                .any(|((x, x0), s)| (x - x0).norm_squared() > s * s)
+            || (0..position.len()).any(|i| {
+                let growth = radius[i] - self.reference_radius[i];
+                let budget = self.skin[i] - growth.max(0.0);
+                budget < 0.0 || (position[i] - self.reference[i]).norm_squared() > budget * budget
+            })
     }
 
     /// Rebuilds the list. `skin[i]` is particle i's skin (m). Tangential history of pairs
@@ -75,45 +73,13 @@ impl PairList {
                     .map(|k| old.get(k).copied().unwrap_or_else(Vector::zeros)),
             );
         }
-        self.build_adjacency(position.len());
         self.reference.clear();
         self.reference.extend_from_slice(position);
+        self.reference_radius.clear();
+        self.reference_radius.extend_from_slice(radius);
         self.skin.clear();
         self.skin.extend_from_slice(skin);
         self.builds += 1;
-    }
-
-    fn build_adjacency(&mut self, n: usize) {
-        let mut count = vec![0u32; n + 1];
-        for &[i, j] in &self.pairs {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
-        }
-        for k in 1..=n {
-            count[k] += count[k - 1];
-        }
-        self.adjacency.clear();
-        self.adjacency.resize(2 * self.pairs.len(), 0);
-        let mut fill = count.clone();
-        // Pairs are visited in increasing index, so each particle's list is sorted: the
-        // summation order of forces is then the same whatever the thread count.
-        for (k, &[i, j]) in self.pairs.iter().enumerate() {
-            for p in [i as usize, j as usize] {
-                self.adjacency[fill[p] as usize] = k as u32;
-                fill[p] += 1;
-            }
-        }
-        self.adjacency_start = count;
-    }
-
-    /// The pair indices of particle `i`, in increasing order.
-    #[inline]
-    pub fn pairs_of(&self, i: usize) -> &[u32] {
-        let (s, e) = (
-            self.adjacency_start[i] as usize,
-            self.adjacency_start[i + 1] as usize,
-        );
-        &self.adjacency[s..e]
     }
 
     /// Number of candidate pairs.

@@ -72,7 +72,8 @@ struct Open {
 
 /// Runs an impact setup with the `dem` solver.
 pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummary, SceneError> {
-    let mut dem = DemSolver::new(setup.materials.clone(), config);
+    // Episodes are tracked by index across steps, so particles must keep their order.
+    let mut dem = DemSolver::new(setup.materials.clone(), config.with_spatial_sort(false));
     for s in &setup.spheres {
         dem.add_particle(*s);
     }

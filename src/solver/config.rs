@@ -30,6 +30,10 @@ pub struct DemConfig {
     pub density_scaling: Option<f64>,
     /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
     pub skin_fraction: f64,
+    /// Reorder particles along a Morton curve at each pair-list rebuild, so that
+    /// neighbours sit close in memory (as LIGGGHTS' `atom_modify sort`). Indices then
+    /// change between steps; stable identities are in `ParticleStore::id`. Default: on.
+    pub spatial_sort: bool,
 }
 
 impl Default for DemConfig {
@@ -41,6 +45,7 @@ impl Default for DemConfig {
             time_step: TimeStep::default(),
             density_scaling: None,
             skin_fraction: 0.1,
+            spatial_sort: true,
         }
     }
 }
@@ -69,6 +74,11 @@ impl DemConfig {
     /// Enables density scaling to `target_dt` (s).
     pub fn with_density_scaling(mut self, target_dt: f64) -> Self {
         self.density_scaling = Some(target_dt);
+        self
+    }
+    /// Enables or disables spatial reordering of the particles.
+    pub fn with_spatial_sort(mut self, on: bool) -> Self {
+        self.spatial_sort = on;
         self
     }
     /// Sets the Verlet skin fraction.

@@ -12,15 +12,17 @@ use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairList, SearchStats};
+use crate::neighbor::{PairList, SearchStats, WallList};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
-use std::collections::HashMap;
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 512;
+/// Below this many candidate pairs a step is too short for fork–join to pay off (620
+/// grains: 2 threads ran at 0.54× of one), so the fused serial path is used.
+const PARALLEL_MIN_PAIRS: usize = 16_384;
 /// Particles per parallel work item.
-const PARTICLE_CHUNK: usize = 256;
+const PARTICLE_CHUNK: usize = 1024;
 
 /// The result of the last force evaluation for one candidate pair.
 #[derive(Clone, Copy, Debug, Default)]
@@ -29,18 +31,21 @@ struct PairState {
     force: Vector,
     /// n × F_t (N): each particle's moment is its lever (r − δ/2) times this.
     moment: Vector,
-    /// Overlap (m); ≤ 0 means apart (then it is minus the gap).
+    /// Overlap (m); 0 means apart.
     overlap: f64,
 }
 
-/// The state of one particle–wall contact.
+/// The result of the last force evaluation for one particle–wall candidate.
 #[derive(Clone, Copy, Debug, Default)]
 struct WallState {
+    /// Force on the particle (N).
     force: Vector,
+    /// n × F_t (N), n from the particle towards the wall.
+    moment: Vector,
+    /// Unit normal from the particle towards the wall.
     normal: Vector,
+    /// Overlap (m); ≤ 0 means apart.
     overlap: f64,
-    /// Tangential displacement (m), used only when the wall has friction.
-    history: Vector,
 }
 
 /// Force and moment on a particle (N, N m).
@@ -65,6 +70,7 @@ struct Load {
 /// }
 /// assert!(dem.particles().velocity[0].z > 0.99); // elastic rebound
 /// ```
+#[derive(Clone)]
 pub struct DemSolver {
     particles: ParticleStore,
     walls: Vec<Wall>,
@@ -80,10 +86,8 @@ pub struct DemSolver {
     steps: u64,
     list: PairList,
     pair_state: Vec<PairState>,
-    /// Indexed `particle * n_walls + wall`.
+    walls_near: WallList,
     wall_state: Vec<WallState>,
-    /// Particle ids in the order `wall_state` was laid out.
-    wall_state_ids: Vec<u64>,
     load: Vec<Load>,
     dirty: bool,
     forces_valid: bool,
@@ -109,8 +113,8 @@ impl DemSolver {
             steps: 0,
             list: PairList::default(),
             pair_state: Vec::new(),
+            walls_near: WallList::default(),
             wall_state: Vec::new(),
-            wall_state_ids: Vec::new(),
             load: Vec::new(),
             dirty: true,
             forces_valid: false,
@@ -141,6 +145,20 @@ impl DemSolver {
     pub fn particles_mut(&mut self) -> &mut ParticleStore {
         self.dirty = true;
         &mut self.particles
+    }
+
+    /// Multiplies every radius by `factor` (radius expansion), updating masses and the
+    /// time step. The pair list is kept while the growth fits within the skins.
+    pub fn scale_radii(&mut self, factor: f64) {
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            p.radius[i] *= factor;
+            p.mass[i] *= factor.powi(3);
+        }
+        if !self.dirty {
+            self.update_mass_scale_and_dt();
+        }
+        self.forces_valid = false;
     }
 
     /// Sets particle `i`'s velocity (m/s) without invalidating anything else.
@@ -215,8 +233,10 @@ impl DemSolver {
             wall.shape.translate(&dx);
         }
         self.time += dt;
-        if self.list.is_stale(&self.particles.position) {
-            self.rebuild_list();
+        if self.list.is_stale(&self.particles.position, &self.particles.radius)
+            || self.walls_near.is_stale(&self.walls)
+        {
+            self.rebuild_lists();
         }
         self.compute_forces();
         self.kick(0.5 * dt);
@@ -257,15 +277,15 @@ impl DemSolver {
                 hertz::elastic_energy(e, effective_radius(p.radius[i], p.radius[j]), s.overlap)
             })
             .sum();
-        let nw = self.walls.len();
         let walls: f64 = self
-            .wall_state
+            .walls_near
+            .entries
             .iter()
-            .enumerate()
+            .zip(&self.wall_state)
             .filter(|(_, s)| s.overlap > 0.0)
-            .map(|(k, s)| {
-                let (i, w) = (k / nw, k % nw);
-                let e = self.wall_moduli[w * nm + p.material[i]].young;
+            .map(|(&[i, w], s)| {
+                let i = i as usize;
+                let e = self.wall_moduli[w as usize * nm + p.material[i]].young;
                 hertz::elastic_energy(e, p.radius[i], s.overlap)
             })
             .sum();
@@ -290,6 +310,13 @@ impl DemSolver {
                     .map(move |m| EffectiveModuli::with_wall(m, &w.material))
             })
             .collect();
+        self.update_mass_scale_and_dt();
+        self.rebuild_lists();
+        self.dirty = false;
+        self.forces_valid = false;
+    }
+
+    fn update_mass_scale_and_dt(&mut self) {
         let p = &mut self.particles;
         let (safety, fixed) = match self.config.time_step {
             TimeStep::Safety(s) => (s, None),
@@ -314,48 +341,13 @@ impl DemSolver {
                 })
                 .fold(f64::INFINITY, f64::min)
         });
-        self.remap_wall_state();
-        self.rebuild_list();
-        self.dirty = false;
-        self.forces_valid = false;
     }
 
-    /// Carries wall-contact history over a change of the particle set, by particle id.
-    fn remap_wall_state(&mut self) {
-        let nw = self.walls.len();
-        let ids = &self.particles.id;
-        if self.wall_state_ids == *ids && self.wall_state.len() == ids.len() * nw {
-            return;
+    fn rebuild_lists(&mut self) {
+        if self.config.spatial_sort {
+            let order = morton_order(&self.particles);
+            self.particles.permute(&order);
         }
-        let old: HashMap<(u64, usize), Vector> = if nw == 0 {
-            HashMap::new()
-        } else {
-            self.wall_state
-                .chunks(nw)
-                .zip(&self.wall_state_ids)
-                .flat_map(|(states, &id)| {
-                    states
-                        .iter()
-                        .enumerate()
-                        .map(move |(w, s)| ((id, w), s.history))
-                })
-                .filter(|(_, h)| h.norm_squared() > 0.0)
-                .collect()
-        };
-        self.wall_state = ids
-            .iter()
-            .flat_map(|&id| {
-                let old = &old;
-                (0..nw).map(move |w| WallState {
-                    history: old.get(&(id, w)).copied().unwrap_or_else(Vector::zeros),
-                    ..Default::default()
-                })
-            })
-            .collect();
-        self.wall_state_ids = ids.clone();
-    }
-
-    fn rebuild_list(&mut self) {
         let p = &self.particles;
         let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
         // Large particles get a skin tied to the smallest one: small particles trigger
@@ -372,60 +364,95 @@ impl DemSolver {
         self.pair_state.clear();
         self.pair_state
             .resize(self.list.len(), PairState::default());
+        let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
+        let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
+        self.walls_near.rebuild(
+            &p.position,
+            &p.radius,
+            &p.id,
+            &skin,
+            wall_skin,
+            &self.walls,
+            wall_history,
+        );
+        self.wall_state.clear();
+        self.wall_state
+            .resize(self.walls_near.len(), WallState::default());
     }
 
     /// Half kick: v += (h / m) F, ω += (h / I) T, with PFC local damping if enabled.
     fn kick(&mut self, h: f64) {
         let alpha = self.config.damping.local_alpha();
         let p = &mut self.particles;
-        for i in 0..p.len() {
-            let m = p.mass[i] * p.mass_scale[i];
-            let inertia = 0.4 * m * p.radius[i] * p.radius[i];
-            let Load { force, torque } = self.load[i];
-            let (force, torque) = if alpha > 0.0 {
-                (
-                    local_damping(force, &p.velocity[i], alpha),
-                    local_damping(torque, &p.angular_velocity[i], alpha),
-                )
-            } else {
-                (force, torque)
-            };
-            p.velocity[i] += force * (h / m);
-            p.angular_velocity[i] += torque * (h / inertia);
-        }
+        let (mass, scale, radius, load) = (&p.mass, &p.mass_scale, &p.radius, &self.load);
+        zip_chunks(
+            &mut p.velocity,
+            &mut p.angular_velocity,
+            PARTICLE_CHUNK,
+            PARTICLE_CHUNK,
+            |first, vel, ang| {
+                for (k, (v, w)) in vel.iter_mut().zip(ang.iter_mut()).enumerate() {
+                    let i = first + k;
+                    let m = mass[i] * scale[i];
+                    let inertia = 0.4 * m * radius[i] * radius[i];
+                    let Load { force, torque } = load[i];
+                    let (force, torque) = if alpha > 0.0 {
+                        (local_damping(force, v, alpha), local_damping(torque, w, alpha))
+                    } else {
+                        (force, torque)
+                    };
+                    *v += force * (h / m);
+                    *w += torque * (h / inertia);
+                }
+            },
+        );
     }
 
     fn drift(&mut self, dt: f64) {
         let p = &mut self.particles;
-        for (x, v) in p.position.iter_mut().zip(&p.velocity) {
-            *x += v * dt;
-        }
+        let velocity = &p.velocity;
+        zip_chunks(
+            &mut p.position,
+            &mut [] as &mut [()],
+            PARTICLE_CHUNK,
+            0,
+            |first, pos, _| {
+                for (k, x) in pos.iter_mut().enumerate() {
+                    *x += velocity[first + k] * dt;
+                }
+            },
+        );
     }
 
     /// Evaluates every contact force, then each particle's load and each wall's force.
     fn compute_forces(&mut self) {
-        self.compute_pair_forces();
-        self.gather_loads();
-        let nw = self.walls.len();
+        self.compute_wall_forces();
+        if parallel_pool() && self.list.len() >= PARALLEL_MIN_PAIRS {
+            self.compute_pair_forces();
+            self.scatter_loads();
+        } else {
+            self.compute_and_scatter();
+        }
         for wall in &mut self.walls {
             wall.force = Vector::zeros();
         }
-        if nw > 0 {
-            for states in self.wall_state.chunks(nw) {
-                for (wall, s) in self.walls.iter_mut().zip(states) {
-                    wall.force -= s.force;
-                }
-            }
+        for (&[_, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
+            self.walls[w as usize].force -= s.force;
         }
         self.forces_valid = true;
     }
 
+    /// Pair forces in parallel chunks; the loads are gathered afterwards.
     fn compute_pair_forces(&mut self) {
-        let p = &self.particles;
-        let nm = self.materials.len();
-        let (law, dt, mu) = (&self.law, self.dt, self.config.particle_friction);
+        let ctx = PairContext {
+            p: &self.particles,
+            moduli: &self.pair_moduli,
+            n_materials: self.materials.len(),
+            law: &self.law,
+            dt: self.dt,
+            friction: self.config.particle_friction,
+        };
         let pairs = &self.list.pairs;
-        let moduli = &self.pair_moduli;
         zip_chunks(
             &mut self.pair_state,
             &mut self.list.history,
@@ -433,103 +460,188 @@ impl DemSolver {
             PAIR_CHUNK,
             |first, states, history| {
                 for (k, state) in states.iter_mut().enumerate() {
-                    let [i, j] = pairs[first + k];
-                    let (i, j) = (i as usize, j as usize);
-                    let xi = history.get_mut(k);
-                    let (ri, rj) = (p.radius[i], p.radius[j]);
-                    let d = p.position[j] - p.position[i];
-                    let dist2 = d.norm_squared();
-                    let reach = ri + rj;
-                    if dist2 >= reach * reach {
-                        *state = PairState {
-                            overlap: reach - dist2.sqrt(),
-                            ..Default::default()
-                        };
-                        if let Some(xi) = xi {
-                            *xi = Vector::zeros();
-                        }
-                        continue;
-                    }
-                    let dist = dist2.sqrt();
-                    let n = d / dist;
-                    let overlap = reach - dist;
-                    let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
-                    let v_rel = (p.velocity[j] - p.angular_velocity[j].cross(&n) * lj)
-                        - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
-                    let em = moduli[p.material[i] * nm + p.material[j]];
-                    let pair = ContactPair {
-                        e_eff: em.young,
-                        g_eff: em.shear,
-                        r_eff: effective_radius(ri, rj),
-                        m_eff: effective_mass(p.inertial_mass(i), p.inertial_mass(j)),
-                        friction: mu,
-                    };
-                    let f = law.evaluate(&pair, overlap, &n, &v_rel, xi, dt);
-                    *state = PairState {
-                        force: f.total,
-                        moment: n.cross(&f.tangential),
-                        overlap,
-                    };
+                    ctx.update(state, pairs[first + k], history.get_mut(k));
                 }
             },
         );
     }
 
-    /// Sums each particle's pair forces (in pair order: thread-count independent), adds
-    /// gravity and the wall contacts.
-    fn gather_loads(&mut self) {
-        let n = self.particles.len();
-        self.load.resize(n, Load::default());
-        let nw = self.walls.len();
-        let nm = self.materials.len();
+    /// Adds the stored pair and wall forces to the particles, in pair order: the same
+    /// additions in the same order as the fused single-threaded path, so both give
+    /// identical bits. A sequential pass over the states, cheap next to the kernels.
+    fn scatter_loads(&mut self) {
         let p = &self.particles;
-        let (list, states) = (&self.list, &self.pair_state);
+        let g = self.config.gravity;
+        self.load.clear();
+        self.load.extend((0..p.len()).map(|i| Load {
+            force: g * p.mass[i],
+            torque: Vector::zeros(),
+        }));
+        for (&pair, state) in self.list.pairs.iter().zip(&self.pair_state) {
+            if state.overlap > 0.0 {
+                let [i, j] = pair.map(|x| x as usize);
+                self.load[i].add_pair(state, p.radius[i], true);
+                self.load[j].add_pair(state, p.radius[j], false);
+            }
+        }
+        self.add_wall_loads();
+    }
+
+    /// The single-threaded path: each pair's force is added to both particles as soon
+    /// as it is computed, which avoids re-reading the pair states.
+    fn compute_and_scatter(&mut self) {
+        let n = self.particles.len();
+        let g = self.config.gravity;
+        self.load.clear();
+        self.load.extend((0..n).map(|i| Load {
+            force: g * self.particles.mass[i],
+            torque: Vector::zeros(),
+        }));
+        let ctx = PairContext {
+            p: &self.particles,
+            moduli: &self.pair_moduli,
+            n_materials: self.materials.len(),
+            law: &self.law,
+            dt: self.dt,
+            friction: self.config.particle_friction,
+        };
+        let history = &mut self.list.history;
+        for (k, (&pair, state)) in self.list.pairs.iter().zip(&mut self.pair_state).enumerate() {
+            ctx.update(state, pair, history.get_mut(k));
+            if state.overlap > 0.0 {
+                let [i, j] = pair.map(|x| x as usize);
+                self.load[i].add_pair(state, ctx.p.radius[i], true);
+                self.load[j].add_pair(state, ctx.p.radius[j], false);
+            }
+        }
+        self.add_wall_loads();
+    }
+
+    fn add_wall_loads(&mut self) {
+        for (&[i, _], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
+            let i = i as usize;
+            self.load[i].add_wall(s, self.particles.radius[i]);
+        }
+    }
+
+    fn compute_wall_forces(&mut self) {
+        let p = &self.particles;
+        let nm = self.materials.len();
         let (walls, wall_moduli) = (&self.walls, &self.wall_moduli);
-        let (law, dt, g) = (&self.law, self.dt, self.config.gravity);
+        let (law, dt) = (&self.law, self.dt);
+        let entries = &self.walls_near.entries;
         zip_chunks(
-            &mut self.load,
             &mut self.wall_state,
-            PARTICLE_CHUNK,
-            PARTICLE_CHUNK * nw,
-            |first, loads, wall_states| {
-                for (k, load) in loads.iter_mut().enumerate() {
-                    let i = first + k;
-                    let mut force = g * p.mass[i];
-                    let mut torque = Vector::zeros();
-                    for &pk in list.pairs_of(i) {
-                        let s = &states[pk as usize];
-                        if s.overlap <= 0.0 {
-                            continue;
-                        }
-                        if list.pairs[pk as usize][0] as usize == i {
-                            force += s.force;
-                        } else {
-                            force -= s.force;
-                        }
-                        torque += s.moment * (p.radius[i] - 0.5 * s.overlap);
-                    }
-                    if nw > 0 {
-                        let ws = &mut wall_states[k * nw..(k + 1) * nw];
-                        for (w, (wall, state)) in walls.iter().zip(ws).enumerate() {
-                            let em = wall_moduli[w * nm + p.material[i]];
-                            wall_contact(p, i, wall, em, law, dt, state);
-                            force += state.force;
-                            if state.overlap > 0.0 {
-                                let lever = p.radius[i] - 0.5 * state.overlap;
-                                let ft =
-                                    state.force - state.normal * state.force.dot(&state.normal);
-                                torque += state.normal.cross(&ft) * lever;
-                            }
-                        }
-                    }
-                    *load = Load { force, torque };
+            &mut self.walls_near.history,
+            PAIR_CHUNK,
+            PAIR_CHUNK,
+            |first, states, history| {
+                for (k, state) in states.iter_mut().enumerate() {
+                    let [i, w] = entries[first + k].map(|x| x as usize);
+                    let em = wall_moduli[w * nm + p.material[i]];
+                    *state = wall_contact(p, i, &walls[w], em, law, dt, history.get_mut(k));
                 }
             },
         );
     }
 }
 
-/// Evaluates one particle–wall contact into `state`.
+/// Whether force evaluation should take the parallel path.
+#[inline]
+fn parallel_pool() -> bool {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::current_num_threads() > 1
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        false
+    }
+}
+
+impl Load {
+    /// Adds a pair's force (with the sign for the first or second particle) and moment.
+    #[inline]
+    fn add_pair(&mut self, s: &PairState, radius: f64, first: bool) {
+        if first {
+            self.force += s.force;
+        } else {
+            self.force -= s.force;
+        }
+        self.torque += s.moment * (radius - 0.5 * s.overlap);
+    }
+
+    #[inline]
+    fn add_wall(&mut self, s: &WallState, radius: f64) {
+        if s.overlap > 0.0 {
+            self.force += s.force;
+            self.torque += s.moment * (radius - 0.5 * s.overlap);
+        }
+    }
+}
+
+/// Everything the pair kernel reads.
+struct PairContext<'a> {
+    p: &'a ParticleStore,
+    moduli: &'a [EffectiveModuli],
+    n_materials: usize,
+    law: &'a ContactLaw,
+    dt: f64,
+    friction: f64,
+}
+
+impl PairContext<'_> {
+    /// Re-evaluates a candidate pair into `state`. Most candidates stay apart from step
+    /// to step; their state is then left untouched, which halves the memory traffic.
+    #[inline]
+    fn update(&self, state: &mut PairState, pair: [u32; 2], xi: Option<&mut Vector>) {
+        match self.evaluate(pair, xi) {
+            Some(s) => *state = s,
+            None if state.overlap != 0.0 => *state = PairState::default(),
+            None => {}
+        }
+    }
+
+    /// The force between the two particles of a candidate pair, `None` when apart. Apart,
+    /// the tangential history is cleared: it lives exactly as long as the contact.
+    #[inline]
+    fn evaluate(&self, [i, j]: [u32; 2], xi: Option<&mut Vector>) -> Option<PairState> {
+        let p = self.p;
+        let (i, j) = (i as usize, j as usize);
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let d = p.position[j] - p.position[i];
+        let dist2 = d.norm_squared();
+        let reach = ri + rj;
+        if dist2 >= reach * reach {
+            if let Some(xi) = xi {
+                *xi = Vector::zeros();
+            }
+            return None;
+        }
+        let dist = dist2.sqrt();
+        let n = d / dist;
+        let overlap = reach - dist;
+        let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+        let v_rel = (p.velocity[j] - p.angular_velocity[j].cross(&n) * lj)
+            - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
+        let em = self.moduli[p.material[i] * self.n_materials + p.material[j]];
+        let pair = ContactPair {
+            e_eff: em.young,
+            g_eff: em.shear,
+            r_eff: effective_radius(ri, rj),
+            m_eff: effective_mass(p.inertial_mass(i), p.inertial_mass(j)),
+            friction: self.friction,
+        };
+        let f = self.law.evaluate(&pair, overlap, &n, &v_rel, xi, self.dt);
+        Some(PairState {
+            force: f.total,
+            moment: n.cross(&f.tangential),
+            overlap,
+        })
+    }
+}
+
+/// Evaluates one particle–wall candidate.
 #[inline]
 fn wall_contact(
     p: &ParticleStore,
@@ -538,14 +650,17 @@ fn wall_contact(
     em: EffectiveModuli,
     law: &ContactLaw,
     dt: f64,
-    state: &mut WallState,
-) {
+    history: Option<&mut Vector>,
+) -> WallState {
     let touch = wall.shape.touch(&p.position[i], p.radius[i]);
     let Some(touch) = touch.filter(|t| t.overlap > 0.0) else {
-        state.force = Vector::zeros();
-        state.overlap = touch.map_or(f64::NEG_INFINITY, |t| t.overlap);
-        state.history = Vector::zeros();
-        return;
+        if let Some(h) = history {
+            *h = Vector::zeros();
+        }
+        return WallState {
+            overlap: touch.map_or(f64::NEG_INFINITY, |t| t.overlap),
+            ..Default::default()
+        };
     };
     let n = touch.normal;
     let lever = p.radius[i] - 0.5 * touch.overlap;
@@ -557,11 +672,47 @@ fn wall_contact(
         m_eff: p.inertial_mass(i),
         friction: wall.friction,
     };
-    let history = (wall.friction > 0.0).then_some(&mut state.history);
     let f = law.evaluate(&pair, touch.overlap, &n, &v_rel, history, dt);
-    state.force = f.total;
-    state.normal = n;
-    state.overlap = touch.overlap;
+    WallState {
+        force: f.total,
+        moment: n.cross(&f.tangential),
+        normal: n,
+        overlap: touch.overlap,
+    }
+}
+
+/// The permutation that sorts particles along a Morton (Z-order) curve of cells about
+/// one mean diameter wide; ties keep their order, so the result is deterministic.
+fn morton_order(p: &ParticleStore) -> Vec<usize> {
+    let n = p.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let lo = p
+        .position
+        .iter()
+        .fold(Vector::repeat(f64::INFINITY), |a, x| a.inf(x));
+    let cell = 2.0 * p.radius.iter().sum::<f64>() / n as f64;
+    let spread = |v: f64| -> u64 {
+        // Interleave the low 21 bits with two zero bits between each.
+        let mut x = (v / cell).clamp(0.0, 2_097_151.0) as u64;
+        x = (x | (x << 32)) & 0x1f_0000_0000_ffff;
+        x = (x | (x << 16)) & 0x1f_0000_ff00_00ff;
+        x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
+        x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
+        (x | (x << 2)) & 0x1249_2492_4924_9249
+    };
+    let key: Vec<u64> = p
+        .position
+        .iter()
+        .map(|x| {
+            let d = x - lo;
+            spread(d.x) | (spread(d.y) << 1) | (spread(d.z) << 2)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| key[i]);
+    order
 }
 
 /// PFC local damping: each component of `f` loses α|f| in the direction of `v`.
@@ -600,15 +751,14 @@ impl ContactSource for DemSolver {
                 force: s.force,
             });
         }
-        let nw = self.walls.len();
-        for (k, s) in self.wall_state.iter().enumerate() {
+        for (&[i, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
             if s.overlap <= 0.0 {
                 continue;
             }
-            let i = k / nw;
+            let i = i as usize;
             f(&ContactRecord {
                 particle: i,
-                partner: Partner::Wall(k % nw),
+                partner: Partner::Wall(w as usize),
                 point: p.position[i] + s.normal * (p.radius[i] - 0.5 * s.overlap),
                 normal: s.normal,
                 overlap: s.overlap,

@@ -97,6 +97,16 @@ impl WallShape {
         }
     }
 
+    /// The wall's reference point (plane point, disk centre or axis point), which moves
+    /// with it (m).
+    pub fn origin(&self) -> Vector {
+        match *self {
+            WallShape::Plane { point, .. } => point,
+            WallShape::Disk { centre, .. } => centre,
+            WallShape::Cylinder { axis_point, .. } => axis_point,
+        }
+    }
+
     /// Moves the wall rigidly by `dx` (m).
     pub fn translate(&mut self, dx: &Vector) {
         match self {

@@ -1,17 +1,408 @@
-//! `crush bench`: particle-steps per second on the issue's workloads.
+//! `crush bench`: particle-steps per second on the issue's workloads, single-threaded and
+//! on all cores, from identical starting states (results do not depend on the thread
+//! count, so both runs follow the same trajectory).
+//!
+//! * `oedo620`: 620 spheres of 2 mm in a 30 mm cylinder, poured under gravity, then
+//!   compressed by a servo platen to 10 MPa and held (the peers' `in.oedo620`);
+//! * `poly20k`: 20,000 polydisperse spheres (d = 0.25–1.25 mm, size ratio 5) compressed
+//!   by a servo platen to a dense pack at about 1 MPa, stepped with the platen fixed;
+//! * `peer20k`: the peers' exact 20,000-sphere packing (`packing20k.txt`), with gravity
+//!   and a servo platen, as in `in.bench20k`.
 
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
 use clap::Args;
+use rand::{Rng, SeedableRng};
+use rapier_crush::packing::{insert_random, CylinderRegion};
+use rapier_crush::{Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
 
 /// Options of `crush bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Worker threads (default: all cores).
+    /// Worker threads for the multi-threaded run (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Which cases to run (default: all available).
+    #[arg(long, value_delimiter = ',')]
+    pub cases: Vec<String>,
+    /// The peers' 20k packing (x y z r per line).
+    #[arg(long, default_value = "../shared/peers/common/packing20k.txt")]
+    pub peer_packing: PathBuf,
+    /// Steps of the timed window in the 20k cases.
+    #[arg(long, default_value_t = 10_000)]
+    pub steps: u64,
+    /// Write the figures as JSON here as well.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
-/// Runs the benchmarks.
-pub fn run(_args: &BenchArgs) -> Result<()> {
+#[derive(Serialize)]
+struct Figure {
+    case: String,
+    phase: String,
+    threads: usize,
+    particles: usize,
+    steps: u64,
+    wall_s: f64,
+    particle_steps_per_s: f64,
+    dt: f64,
+    contacts: usize,
+    candidates: usize,
+    list_builds: usize,
+}
+
+const QUARTZ: Material = Material {
+    shear_modulus: 28e9,
+    poisson_ratio: 0.25,
+    density: 2650.0,
+};
+const CYLINDER_RADIUS: f64 = 15e-3;
+
+/// Runs the benchmarks and prints a table.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let all = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let wants = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
+    let mut figures = Vec::new();
+    let thread_counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
+    if wants("oedo620") {
+        eprintln!("oedo620: pouring 620 grains (untimed)…");
+        let poured = pour_620()?;
+        for &t in &thread_counts {
+            figures.extend(in_pool(t, || compress_620(poured.clone(), t))?);
+        }
+    }
+    if wants("poly20k") {
+        eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
+        let pack = expand_poly20k()?;
+        for &t in &thread_counts {
+            figures.push(in_pool(t, || hold(pack.clone(), "poly20k", "hold at 1 MPa, platen fixed", args.steps, t))?);
+        }
+    }
+    if wants("peer20k") {
+        if args.peer_packing.exists() {
+            let pack = peer_20k(&args.peer_packing)?;
+            for &t in &thread_counts {
+                figures.push(in_pool(t, || servo_window(pack.clone(), args.steps, t))?);
+            }
+        } else {
+            eprintln!("peer20k: skipped, {} not found", args.peer_packing.display());
+        }
+    }
+    println!(
+        "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9} {:>13} {:>10} {:>8} {:>8} {:>7}",
+        "case", "phase", "threads", "N", "steps", "wall s", "pstep/s", "dt s", "contacts", "listed", "builds"
+    );
+    for f in &figures {
+        println!(
+            "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9.2} {:>13.3e} {:>10.3e} {:>8} {:>8} {:>7}",
+            f.case, f.phase, f.threads, f.particles, f.steps, f.wall_s, f.particle_steps_per_s, f.dt, f.contacts, f.candidates, f.list_builds
+        );
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&figures)?).with_context(|| format!("writing {}", path.display()))?;
+    }
     Ok(())
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("building a thread pool")?
+        .install(f)
+}
+
+fn contacts(dem: &DemSolver) -> usize {
+    let mut n = 0;
+    rapier_crush::ContactSource::for_each_contact(dem, &mut |c| {
+        if matches!(c.partner, rapier_crush::Partner::Particle(_)) {
+            n += 1
+        }
+    });
+    n
+}
+
+fn figure(case: &str, phase: &str, threads: usize, dem: &DemSolver, steps: u64, wall_s: f64, builds0: usize) -> Figure {
+    Figure {
+        case: case.into(),
+        phase: phase.into(),
+        threads,
+        particles: dem.particles().len(),
+        steps,
+        wall_s,
+        particle_steps_per_s: dem.particles().len() as f64 * steps as f64 / wall_s,
+        dt: dem.dt(),
+        contacts: contacts(dem),
+        candidates: dem.candidate_pairs(),
+        list_builds: dem.neighbor_stats().1 - builds0,
+    }
+}
+
+fn oedometer_walls(dem: &mut DemSolver) {
+    dem.add_wall(Wall::new(WallShape::Cylinder {
+        axis_point: Vector::zeros(),
+        axis: Vector::z(),
+        radius: CYLINDER_RADIUS,
+    }));
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
+}
+
+/// The peers' protocol: random insertion, settling under 10 g until KE < 2e-9 J, then
+/// 10,000 steps at 1 g. Grains and walls share the quartz constants (walls elastic).
+fn pour_620() -> Result<DemSolver> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32452867);
+    let region = CylinderRegion {
+        radius: 13.9e-3 + 1e-3,
+        z_min: 0.1e-3,
+        z_max: 26.9e-3,
+    };
+    let radii = vec![1e-3; 620];
+    let x = insert_random(&radii, &region, &mut rng)?;
+    let config = DemConfig::default()
+        .with_gravity(Vector::new(0.0, 0.0, -98.1))
+        .with_friction(0.5)
+        .with_damping(Damping::Viscous { restitution: 0.5 })
+        .with_time_step(TimeStep::Fixed(2.107e-7));
+    let mut dem = DemSolver::new(vec![QUARTZ], config);
+    for &p in &x {
+        dem.add_particle(Sphere::at_rest(p, 1e-3, 0));
+    }
+    oedometer_walls(&mut dem);
+    for w in dem.walls_mut() {
+        w.material = rapier_crush::WallMaterial::Elastic(QUARTZ);
+    }
+    for _ in 0..60 {
+        for _ in 0..10_000 {
+            dem.step();
+        }
+        if dem.particles().kinetic_energy() < 2e-9 {
+            break;
+        }
+    }
+    let mut dem = rebuilt(&dem, dem.materials().to_vec(), DemConfig { gravity: Vector::new(0.0, 0.0, -9.81), ..*dem.config() });
+    for _ in 0..10_000 {
+        dem.step();
+    }
+    dem.check_finite().map_err(anyhow::Error::msg)?;
+    Ok(dem)
+}
+
+/// A copy of `dem`'s particles and walls with other materials and configuration.
+fn rebuilt(dem: &DemSolver, materials: Vec<Material>, config: DemConfig) -> DemSolver {
+    let mut out = DemSolver::new(materials, config);
+    let p = dem.particles();
+    for i in 0..p.len() {
+        out.add_particle(Sphere {
+            position: p.position[i],
+            velocity: p.velocity[i],
+            angular_velocity: p.angular_velocity[i],
+            radius: p.radius[i],
+            material: p.material[i],
+        });
+    }
+    for w in dem.walls() {
+        out.add_wall(*w);
+    }
+    out
+}
+
+fn top_of(dem: &DemSolver) -> f64 {
+    let p = dem.particles();
+    (0..p.len()).map(|i| p.position[i].z + p.radius[i]).fold(f64::MIN, f64::max)
+}
+
+/// Adds a platen (a disk the size of the cylinder) `gap` above the highest grain.
+fn add_platen(dem: &mut DemSolver, gap: f64) -> usize {
+    let z = top_of(dem) + gap;
+    let wall = Wall::new(WallShape::Disk {
+        centre: Vector::new(0.0, 0.0, z),
+        normal: -Vector::z(),
+        radius: CYLINDER_RADIUS,
+    })
+    .with_material(dem.walls()[0].material);
+    dem.add_wall(wall)
+}
+
+/// The peers' servo: v = v_max k_p (F_target − F)/F_target, |v| ≤ v_max = 0.1 m/s, k_p = 1.
+fn servo(dem: &mut DemSolver, platen: usize, target_force: f64) {
+    servo_at(dem, platen, target_force, 0.1);
+}
+
+fn servo_at(dem: &mut DemSolver, platen: usize, target_force: f64, v_max: f64) {
+    let f = dem.walls()[platen].force.z;
+    let v = v_max * ((target_force - f) / target_force).clamp(-1.0, 1.0);
+    dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -v);
+}
+
+fn platen_z(dem: &DemSolver, platen: usize) -> f64 {
+    match dem.walls()[platen].shape {
+        WallShape::Disk { centre, .. } => centre.z,
+        _ => unreachable!("the platen is a disk"),
+    }
+}
+
+/// Servo stages 0.1, 1, 5 and 10 MPa (2000-step chunks until |σ/σ_t − 1| < 0.5 % and the
+/// platen moved < 20 nm in the chunk), then 20,000 steps with the platen frozen.
+fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
+    let platen = add_platen(&mut dem, 50e-6);
+    dem.prepare();
+    let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
+    let start = Instant::now();
+    for target in [0.1e6, 1e6, 5e6, 10e6] {
+        let mut converged = false;
+        for _ in 0..150 {
+            let z0 = platen_z(&dem, platen);
+            for _ in 0..2000 {
+                servo(&mut dem, platen, target * area);
+                dem.step();
+            }
+            let sigma = dem.walls()[platen].force.z / area;
+            if (sigma / target - 1.0).abs() < 0.005 && (platen_z(&dem, platen) - z0).abs() < 2e-8 {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            bail!("oedo620: the servo did not settle at {target:.1e} Pa");
+        }
+        let h = platen_z(&dem, platen);
+        let e = area * h / dem.particles().solid_volume() - 1.0;
+        eprintln!("  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}", dem.walls()[platen].force.z / area / 1e6);
+    }
+    let compress = figure("oedo620", "servo 0.1→10 MPa", threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    dem.walls_mut()[platen].velocity = Vector::zeros();
+    let (s1, b1) = (dem.steps(), dem.neighbor_stats().1);
+    let start = Instant::now();
+    for _ in 0..20_000 {
+        dem.step();
+    }
+    let held = figure("oedo620", "hold at 10 MPa", threads, &dem, dem.steps() - s1, start.elapsed().as_secs_f64(), b1);
+    dem.check_finite().map_err(anyhow::Error::msg)?;
+    Ok(vec![compress, held])
+}
+
+/// 20,000 frictionless grains with diameters uniform in 0.25–1.25 mm, inserted at a solid
+/// fraction of 0.3 in the 30 mm cylinder and compressed by a servo platen. The grains
+/// are made 1000 times softer for this (a 31× larger step) and the target is 1 kPa; the
+/// real grains then hold the same overlaps, hence the same geometry, at about 1 MPa,
+/// with the servo target raised to match.
+fn expand_poly20k() -> Result<DemSolver> {
+    let n = 20_000;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20_000);
+    let radii: Vec<f64> = (0..n).map(|_| 0.5 * (0.25e-3 + 1.0e-3 * rng.random::<f64>())).collect();
+    let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    let region = CylinderRegion {
+        radius: CYLINDER_RADIUS,
+        z_min: 0.0,
+        z_max: solid / 0.3 / area,
+    };
+    let x = insert_random(&radii, &region, &mut rng)?;
+    let soft = Material {
+        shear_modulus: QUARTZ.shear_modulus / 1000.0,
+        ..QUARTZ
+    };
+    let config = DemConfig::default().with_damping(Damping::Local { alpha: 0.3 });
+    let mut dem = DemSolver::new(vec![soft], config);
+    for (&p, &r) in x.iter().zip(&radii) {
+        dem.add_particle(Sphere::at_rest(p, r, 0));
+    }
+    oedometer_walls(&mut dem);
+    let platen = add_platen(&mut dem, 1e-6);
+    let soft_target = 1e3 * area;
+    let mut settled = false;
+    for _ in 0..400 {
+        let z0 = platen_z(&dem, platen);
+        for _ in 0..500 {
+            servo_at(&mut dem, platen, soft_target, 2.0);
+            dem.step();
+        }
+        let f = dem.walls()[platen].force.z;
+        if (f / soft_target - 1.0).abs() < 0.01 && (platen_z(&dem, platen) - z0).abs() < 1e-7 {
+            settled = true;
+            break;
+        }
+    }
+    if !settled {
+        bail!("poly20k: the soft packing did not settle at 1 kPa");
+    }
+    let stiff_config = DemConfig::default()
+        .with_friction(0.5)
+        .with_damping(Damping::Viscous { restitution: 0.5 });
+    // Same geometry, real stiffness.
+    let mut out = rebuilt(&dem, vec![QUARTZ], stiff_config);
+    for p in out.particles_mut().velocity.iter_mut() {
+        *p = Vector::zeros();
+    }
+    out.walls_mut()[platen].velocity = Vector::zeros();
+    out.prepare();
+    eprintln!(
+        "  solid fraction {:.3}, platen stress {:.3} MPa after stiffening, {} contacts",
+        solid / (area * platen_z(&out, platen)),
+        out.walls()[platen].force.z / area / 1e6,
+        contacts(&out)
+    );
+    Ok(out)
+}
+
+fn hold(mut dem: DemSolver, case: &str, phase: &str, steps: u64, threads: usize) -> Result<Figure> {
+    dem.prepare();
+    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
+    let start = Instant::now();
+    for _ in 0..steps {
+        dem.step();
+    }
+    let f = figure(case, phase, threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    dem.check_finite().map_err(anyhow::Error::msg)?;
+    Ok(f)
+}
+
+/// The peers' `in.bench20k`: the shared packing, gravity, a servo platen 1 µm above the
+/// highest grain with target 10 MPa, `steps` timed steps at dt = 7.901e-8 s.
+fn peer_20k(path: &std::path::Path) -> Result<DemSolver> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let config = DemConfig::default()
+        .with_gravity(Vector::new(0.0, 0.0, -9.81))
+        .with_friction(0.5)
+        .with_damping(Damping::Viscous { restitution: 0.5 })
+        .with_time_step(TimeStep::Fixed(7.901e-8));
+    let mut dem = DemSolver::new(vec![QUARTZ], config);
+    for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty()) {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}:{}: expected four numbers", path.display(), k + 1))?;
+        if v.len() != 4 {
+            bail!("{}:{}: expected x y z r", path.display(), k + 1);
+        }
+        dem.add_particle(Sphere::at_rest(Vector::new(v[0], v[1], v[2]), v[3], 0));
+    }
+    oedometer_walls(&mut dem);
+    for w in dem.walls_mut() {
+        w.material = rapier_crush::WallMaterial::Elastic(QUARTZ);
+    }
+    add_platen(&mut dem, 1e-6);
+    Ok(dem)
+}
+
+fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure> {
+    let platen = dem.walls().len() - 1;
+    let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    dem.prepare();
+    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
+    let start = Instant::now();
+    for _ in 0..steps {
+        servo(&mut dem, platen, 10e6 * area);
+        dem.step();
+    }
+    let f = figure("peer20k", "gravity bed + servo platen", threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    dem.check_finite().map_err(anyhow::Error::msg)?;
+    Ok(f)
 }

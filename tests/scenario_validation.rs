@@ -1,0 +1,142 @@
+//! Bad scenario input is rejected with an error that names the field and the reason,
+//! both through the library and through `crush validate` (non-zero exit, message on
+//! stderr).
+
+use rapier_crush::scenario::Scenario;
+use std::process::Command;
+
+const GOOD: &str = r#"{
+  "kind": "impact",
+  "materials": { "glass": { "shear_modulus": 2.0e10, "poisson_ratio": 0.2, "density": 2800.0 } },
+  "damping": { "model": "none" },
+  "duration": 1.0e-4,
+  "particles": [
+    { "material": "glass", "radius": 0.01, "position": [0.0, 0.0, 0.02], "velocity": [0.0, 0.0, -1.0] },
+    { "material": "glass", "radius": 0.01, "position": [0.0, 0.03, 0.02] }
+  ],
+  "walls": [ { "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "rigid" } ]
+}"#;
+
+/// Replaces the first occurrence of `from` in the good scenario.
+fn with(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "test setup: {from} not in the scenario");
+    GOOD.replacen(from, to, 1)
+}
+
+fn error_of(text: &str) -> (String, String) {
+    let e = Scenario::from_json(text).expect_err("the scenario must be rejected");
+    (e.field().to_string(), e.to_string())
+}
+
+#[test]
+fn the_good_scenario_is_accepted() {
+    Scenario::from_json(GOOD).unwrap();
+}
+
+#[test]
+fn unknown_fields_are_named() {
+    let (field, msg) = error_of(&with("\"duration\"", "\"durration\": 1, \"duration\""));
+    assert_eq!(field, "durration", "{msg}");
+    let (field, msg) = error_of(&with("\"radius\": 0.01,", "\"radius\": 0.01, \"colour\": 3,"));
+    assert!(field.starts_with("particles[0]"), "{field}: {msg}");
+    assert!(msg.contains("colour"), "{msg}");
+}
+
+#[test]
+fn non_positive_radius_is_rejected() {
+    for bad in ["0.0", "-0.01"] {
+        let (field, msg) = error_of(&with("\"radius\": 0.01", &format!("\"radius\": {bad}")));
+        assert_eq!(field, "particles[0].radius", "{msg}");
+        assert!(msg.contains("positive"), "{msg}");
+    }
+}
+
+#[test]
+fn poisson_ratio_outside_its_range_is_rejected() {
+    for bad in ["0.5", "0.7", "-1.0"] {
+        let (field, msg) = error_of(&with("\"poisson_ratio\": 0.2", &format!("\"poisson_ratio\": {bad}")));
+        assert_eq!(field, "materials.glass.poisson_ratio", "{msg}");
+    }
+}
+
+#[test]
+fn non_positive_density_or_modulus_is_rejected() {
+    let (field, _) = error_of(&with("\"density\": 2800.0", "\"density\": 0"));
+    assert_eq!(field, "materials.glass.density");
+    let (field, _) = error_of(&with("\"shear_modulus\": 2.0e10", "\"shear_modulus\": -3"));
+    assert_eq!(field, "materials.glass.shear_modulus");
+}
+
+#[test]
+fn overlapping_particles_are_rejected() {
+    let (field, msg) = error_of(&with("[0.0, 0.03, 0.02]", "[0.0, 0.015, 0.02]"));
+    assert_eq!(field, "particles[1].position", "{msg}");
+    assert!(msg.contains("overlaps particles[0]"), "{msg}");
+}
+
+#[test]
+fn particle_on_the_wrong_side_of_a_wall_is_rejected() {
+    let (field, msg) = error_of(&with("[0.0, 0.03, 0.02]", "[0.0, 0.03, -0.02]"));
+    assert_eq!(field, "particles[1].position", "{msg}");
+    assert!(msg.contains("walls[0]"), "{msg}");
+}
+
+#[test]
+fn nan_is_rejected_with_an_explanation() {
+    let (_, msg) = error_of(&with("\"duration\": 1.0e-4", "\"duration\": NaN"));
+    assert!(msg.contains("NaN"), "{msg}");
+    let (field, _) = error_of(&with("\"duration\": 1.0e-4", "\"duration\": 1e999"));
+    assert!(!field.is_empty());
+}
+
+#[test]
+fn unknown_material_and_reserved_name_are_rejected() {
+    let (field, msg) = error_of(&with("\"material\": \"glass\"", "\"material\": \"steel\""));
+    assert_eq!(field, "particles[0].material", "{msg}");
+    let (field, _) = error_of(&with("\"glass\": {", "\"rigid\": {"));
+    assert_eq!(field, "materials.rigid");
+}
+
+#[test]
+fn unavailable_solver_is_named() {
+    let text = with("\"kind\": \"impact\",", "\"kind\": \"impact\", \"solver\": \"rapier-hertz\",");
+    let (field, _) = error_of(&text);
+    assert_eq!(field, "solver");
+    let (field, _) = error_of(&with("\"kind\": \"impact\",", "\"kind\": \"impact\", \"solver\": \"pfc\","));
+    assert_eq!(field, "solver");
+}
+
+#[test]
+fn malformed_time_step_is_rejected() {
+    let text = with("\"duration\"", "\"time_step\": { \"safety\": 0.2, \"fixed\": 1e-7 }, \"duration\"");
+    assert_eq!(error_of(&text).0, "time_step");
+    let text = with("\"duration\"", "\"time_step\": { \"safety\": -1 }, \"duration\"");
+    assert_eq!(error_of(&text).0, "time_step.safety");
+}
+
+#[test]
+fn cli_validate_exits_non_zero_and_names_the_field() {
+    let dir = std::env::temp_dir().join(format!("crush-validate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, with("\"radius\": 0.01", "\"radius\": -1")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_crush")).arg("validate").arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("particles[0].radius"), "{stderr}");
+    let good = dir.join("good.json");
+    std::fs::write(&good, GOOD).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_crush")).arg("validate").arg(&good).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args(["run", good.to_str().unwrap(), "--out"])
+        .arg(dir.join("run"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["contacts"][0]["wall"], 0);
+    assert_eq!(summary["particles"].as_array().unwrap().len(), 2);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,196 @@
+//! Properties of the `dem` solver: the particle stress of diametral loading (eq. 3),
+//! conservation of momentum, determinism across runs and thread counts, and the
+//! neighbour search at 1000:1 size ratios.
+
+use rand::{Rng, SeedableRng};
+use rapier_crush::neighbor::hgrid;
+use rapier_crush::stress::{particle_stresses, PrincipalStress};
+use rapier_crush::{Damping, DemConfig, DemSolver, Material, Sphere, Vector, Wall, WallShape};
+
+fn quartz() -> Material {
+    Material::new(28e9, 0.25, 2650.0)
+}
+
+#[test]
+fn diametral_loading_between_platens_gives_q_of_eq_3() {
+    // A 2 mm sphere squeezed quasi-statically between two rigid platens.
+    let r = 1e-3;
+    let config = DemConfig::default().with_damping(Damping::Local { alpha: 0.7 });
+    let mut dem = DemSolver::new(vec![quartz()], config);
+    dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, r), r, 0));
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
+    dem.add_wall(
+        Wall::new(WallShape::Disk {
+            centre: Vector::new(0.0, 0.0, 2.0 * r),
+            normal: -Vector::z(),
+            radius: 5e-3,
+        })
+        .with_velocity(Vector::new(0.0, 0.0, -0.01)),
+    );
+    let mut stresses = Vec::new();
+    let mut checked = 0;
+    while dem.time() < 2e-4 {
+        dem.step();
+        if dem.steps() % 50 != 0 {
+            continue;
+        }
+        let f = dem.walls()[1].force.z;
+        if f < 1.0 {
+            continue;
+        }
+        particle_stresses(dem.particles(), &dem, &mut stresses);
+        let p = PrincipalStress::of(&stresses[0]);
+        let d = 2.0 * r;
+        let ratio = p.octahedral_shear() / (f / (d * d));
+        assert!((ratio / 0.9003 - 1.0).abs() < 0.005, "q/(F/d²) = {ratio} at F = {f} N");
+        // The major principal direction is the loading axis.
+        assert!(p.directions[0].z.abs() > 0.999);
+        checked += 1;
+    }
+    assert!(checked > 10, "the platen must load the sphere ({checked} checks)");
+}
+
+/// A cloud of frictional spheres with random velocities and no walls.
+fn cloud(seed: u64, n: usize) -> DemSolver {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let config = DemConfig::default()
+        .with_friction(0.5)
+        .with_damping(Damping::Viscous { restitution: 0.7 });
+    let mut dem = DemSolver::new(vec![quartz()], config);
+    let side = (n as f64).cbrt().ceil() as usize;
+    for k in 0..n {
+        let (i, j, l) = (k % side, (k / side) % side, k / (side * side));
+        let x = Vector::new(i as f64, j as f64, l as f64) * 2.05e-3;
+        let r = 1e-3 * (0.6 + 0.4 * rng.random::<f64>());
+        let v = Vector::new(rng.random(), rng.random(), rng.random()) - Vector::repeat(0.5);
+        let w = Vector::new(rng.random(), rng.random(), rng.random()) * 100.0;
+        dem.add_particle(Sphere {
+            velocity: v,
+            angular_velocity: w,
+            ..Sphere::at_rest(x, r, 0)
+        });
+    }
+    // Converge the cloud so that it collides.
+    let centre = Vector::repeat(0.5 * (side - 1) as f64 * 2.05e-3);
+    for i in 0..n {
+        let inward = (centre - dem.particles().position[i]) * 100.0;
+        let v = dem.particles().velocity[i] + inward;
+        dem.set_velocity(i, v);
+    }
+    dem
+}
+
+#[test]
+fn momentum_is_conserved_without_walls() {
+    let mut dem = cloud(11, 300);
+    let p0 = dem.particles().momentum();
+    let scale = dem.particles().total_mass() * 1.0;
+    for _ in 0..3000 {
+        dem.step();
+    }
+    let mut contacts = 0;
+    rapier_crush::ContactSource::for_each_contact(&dem, &mut |_| contacts += 1);
+    assert!(contacts > 50, "the cloud must be colliding ({contacts})");
+    let drift = (dem.particles().momentum() - p0).norm() / scale;
+    assert!(drift < 1e-13, "momentum drift {drift:e}");
+}
+
+/// Final positions ordered by particle id.
+fn positions_by_id(dem: &DemSolver) -> Vec<Vector> {
+    let p = dem.particles();
+    let mut v: Vec<(u64, Vector)> = p.id.iter().copied().zip(p.position.iter().copied()).collect();
+    v.sort_by_key(|e| e.0);
+    v.into_iter().map(|e| e.1).collect()
+}
+
+#[test]
+fn same_input_gives_identical_results() {
+    let run = || {
+        let mut dem = cloud(5, 200);
+        for _ in 0..2000 {
+            dem.step();
+        }
+        positions_by_id(&dem)
+    };
+    assert_eq!(run(), run());
+}
+
+#[cfg(feature = "parallel")]
+#[test]
+fn thread_count_does_not_change_a_single_bit() {
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut dem = cloud(7, 3000);
+                for _ in 0..300 {
+                    dem.step();
+                }
+                positions_by_id(&dem)
+            })
+    };
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn spatial_sorting_only_reorders() {
+    let run = |sort: bool| {
+        let mut dem = cloud(9, 500);
+        let config = DemConfig { spatial_sort: sort, ..*dem.config() };
+        let mut sorted = DemSolver::new(dem.materials().to_vec(), config);
+        let p = dem.particles_mut();
+        for i in 0..p.len() {
+            sorted.add_particle(Sphere {
+                position: p.position[i],
+                velocity: p.velocity[i],
+                angular_velocity: p.angular_velocity[i],
+                radius: p.radius[i],
+                material: 0,
+            });
+        }
+        for _ in 0..500 {
+            sorted.step();
+        }
+        positions_by_id(&sorted)
+    };
+    let (a, b) = (run(true), run(false));
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    // Only the summation order differs: round-off, far below a nanometre.
+    assert!(worst < 1e-12, "largest position difference {worst:e} m");
+}
+
+#[test]
+fn hierarchical_grid_stays_efficient_at_1000_to_1() {
+    // 40 large spheres (r = 1 mm) in a bed of 10,000 fine ones (r = 1 µm): the single
+    // level grid's cells are sized by the large spheres and hold crowds of fine ones.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut x = Vec::new();
+    let mut a = Vec::new();
+    for _ in 0..40 {
+        x.push(Vector::new(rng.random(), rng.random(), rng.random()) * 8e-3);
+        a.push(1e-3);
+    }
+    for _ in 0..10_000 {
+        x.push(Vector::new(rng.random(), rng.random(), rng.random()) * 8e-3);
+        a.push(1e-6 * (1.0 + rng.random::<f64>()));
+    }
+    let mut pairs = Vec::new();
+    let multi = hgrid::find_pairs(&x, &a, usize::MAX, &mut pairs);
+    let multi_pairs = pairs.clone();
+    let single = hgrid::find_pairs(&x, &a, 1, &mut pairs);
+    assert_eq!(multi_pairs, pairs, "both searches find the same pairs");
+    let per_pair = |s: &hgrid::SearchStats| s.tested as f64 / s.found.max(1) as f64;
+    eprintln!(
+        "found {} pairs; tested per pair found: hierarchical {:.1} ({} levels), single level {:.1}",
+        multi.found,
+        per_pair(&multi),
+        multi.levels,
+        per_pair(&single)
+    );
+    assert!(multi.tested * 20 < single.tested, "hierarchy tests {} vs single {}", multi.tested, single.tested);
+}
