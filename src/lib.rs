@@ -14,6 +14,7 @@
 //!
 //! All quantities are SI (m, s, kg, N, Pa) in f64.
 
+pub mod breakage;
 pub mod contact_law;
 pub mod contacts;
 pub mod io;
@@ -25,6 +26,7 @@ pub mod particles;
 pub mod scenario;
 pub mod scene;
 pub mod solver;
+pub mod strength;
 pub mod stress;
 pub mod walls;
 

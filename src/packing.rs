@@ -43,7 +43,11 @@ impl CylinderRegion {
 /// Places spheres of the given radii, largest first, at uniformly random positions
 /// entirely inside `region` without overlaps (random sequential addition). Returns the
 /// centres in the order of `radii`.
-pub fn insert_random<R: Rng>(radii: &[f64], region: &CylinderRegion, rng: &mut R) -> Result<Vec<Vector>, PackingError> {
+pub fn insert_random<R: Rng>(
+    radii: &[f64],
+    region: &CylinderRegion,
+    rng: &mut R,
+) -> Result<Vec<Vector>, PackingError> {
     let r_max = radii.iter().copied().fold(0.0_f64, f64::max);
     let cell = 2.0 * r_max;
     let key = |x: &Vector| {
@@ -72,17 +76,19 @@ pub fn insert_random<R: Rng>(radii: &[f64], region: &CylinderRegion, rng: &mut R
             }
             let rho = (region.radius - r) * rng.random::<f64>().sqrt();
             let phi = std::f64::consts::TAU * rng.random::<f64>();
-            let z = region.z_min + r + (region.z_max - region.z_min - 2.0 * r) * rng.random::<f64>();
+            let z =
+                region.z_min + r + (region.z_max - region.z_min - 2.0 * r) * rng.random::<f64>();
             let x = Vector::new(rho * phi.cos(), rho * phi.sin(), z);
             let (cx, cy, cz) = key(&x);
             let free = (-1..=1).all(|dx| {
                 (-1..=1).all(|dy| {
                     (-1..=1).all(|dz| {
-                        grid.get(&(cx + dx, cy + dy, cz + dz)).is_none_or(|members| {
-                            members
-                                .iter()
-                                .all(|&j| (centre[j] - x).norm() >= radii[j] + r)
-                        })
+                        grid.get(&(cx + dx, cy + dy, cz + dz))
+                            .is_none_or(|members| {
+                                members
+                                    .iter()
+                                    .all(|&j| (centre[j] - x).norm() >= radii[j] + r)
+                            })
                     })
                 })
             });
@@ -104,7 +110,9 @@ mod tests {
     #[test]
     fn inserted_spheres_do_not_overlap_and_stay_inside() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let radii: Vec<f64> = (0..400).map(|k| 1e-3 * (0.5 + 0.5 * (k % 7) as f64 / 6.0)).collect();
+        let radii: Vec<f64> = (0..400)
+            .map(|k| 1e-3 * (0.5 + 0.5 * (k % 7) as f64 / 6.0))
+            .collect();
         let region = CylinderRegion {
             radius: 15e-3,
             z_min: 0.0,

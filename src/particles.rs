@@ -79,17 +79,53 @@ impl ParticleStore {
 
     /// Appends a sphere, computing its mass from `materials`, and returns its index.
     pub fn push(&mut self, sphere: Sphere, materials: &[Material]) -> usize {
-        let volume = sphere_volume(sphere.radius);
+        let mass = materials[sphere.material].density * sphere_volume(sphere.radius);
+        self.push_with_mass(sphere, mass)
+    }
+
+    /// Appends a sphere with a given mass (kg), e.g. a fragment that takes exactly its
+    /// share of its parent's mass, and returns its index.
+    pub fn push_with_mass(&mut self, sphere: Sphere, mass: f64) -> usize {
         self.position.push(sphere.position);
         self.velocity.push(sphere.velocity);
         self.angular_velocity.push(sphere.angular_velocity);
         self.radius.push(sphere.radius);
         self.material.push(sphere.material);
-        self.mass.push(materials[sphere.material].density * volume);
+        self.mass.push(mass);
         self.mass_scale.push(1.0);
         self.id.push(self.next_id);
         self.next_id += 1;
         self.len() - 1
+    }
+
+    /// Removes each broken particle and appends its fragments (with their exact masses).
+    /// Returns the new ids of each breakage's fragments, in order.
+    pub fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
+        let mut doomed: Vec<usize> = breakages.iter().map(|b| b.index).collect();
+        doomed.sort_unstable_by(|a, b| b.cmp(a));
+        doomed.dedup();
+        for i in doomed {
+            self.swap_remove(i);
+        }
+        breakages
+            .iter()
+            .map(|b| {
+                b.fragments
+                    .iter()
+                    .map(|f| {
+                        let sphere = Sphere {
+                            position: f.position,
+                            velocity: f.velocity,
+                            angular_velocity: f.angular_velocity,
+                            radius: f.radius,
+                            material: f.material,
+                        };
+                        let i = self.push_with_mass(sphere, f.mass);
+                        self.id[i]
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     /// Removes particle `i` by moving the last particle into its slot (O(1)).

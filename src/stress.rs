@@ -1,10 +1,16 @@
 //! The average stress tensor of each particle from its contact forces, its principal
 //! stresses and directions, and the octahedral shear stress of the paper's eq. (2).
 //!
-//! σ_ij = −(1/V) Σ_c x_i^c F_j^c, symmetrised, where x^c runs from the particle's centre to
-//! contact c and F^c is the force *on* the particle there. The minus sign makes
-//! compression positive, the geomechanics convention of the paper: a sphere squeezed
-//! between two diametral forces F has σ_zz = 6F/(πd²) > 0 and q = 0.9003 F/d² (eq. 3).
+//! σ_ij = −(1/V) Σ_c x_i^c F_j^c, symmetrised, where F^c is the force *on* the particle at
+//! contact c and x^c = r n^c runs from the centre to the contact point on the particle's
+//! undeformed surface. The minus sign makes compression positive, the geomechanics
+//! convention of the paper: a sphere squeezed between two diametral forces F has
+//! σ_zz = 6F/(πd²) and q = 0.9003 F/d² (eq. 3).
+//!
+//! Why the undeformed surface: V = (4/3) π r³ is the undeformed volume, and the average
+//! stress theorem holds with positions and volume in the same configuration. Taking the
+//! mid-overlap point instead mixes a deformed lever with the undeformed volume and
+//! under-reports σ by δ/(2r): 0.7 % at failure in the silica single-particle test.
 
 use crate::contacts::{ContactSource, Partner};
 use crate::math::{Matrix, Vector};
@@ -64,11 +70,10 @@ pub fn particle_stresses(
     out.resize(particles.len(), Matrix::zeros());
     contacts.for_each_contact(&mut |c| {
         let i = c.particle;
-        let arm = c.point - particles.position[i];
-        out[i] -= arm * c.force.transpose();
+        out[i] -= (c.normal * particles.radius[i]) * c.force.transpose();
         if let Partner::Particle(j) = c.partner {
-            let arm_j = c.point - particles.position[j];
-            out[j] += arm_j * c.force.transpose();
+            // j sees −F at the arm −r_j n.
+            out[j] -= (c.normal * particles.radius[j]) * c.force.transpose();
         }
     });
     for (sigma, &r) in out.iter_mut().zip(&particles.radius) {

@@ -11,7 +11,7 @@ const GOOD: &str = r#"{
   "damping": { "model": "none" },
   "duration": 1.0e-4,
   "particles": [
-    { "material": "glass", "radius": 0.01, "position": [0.0, 0.0, 0.02], "velocity": [0.0, 0.0, -1.0] },
+    { "material": "glass", "radius": 0.01, "position": [0.0, 0.0, 0.01001], "velocity": [0.0, 0.0, -1.0] },
     { "material": "glass", "radius": 0.01, "position": [0.0, 0.03, 0.02] }
   ],
   "walls": [ { "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "rigid" } ]
@@ -19,7 +19,10 @@ const GOOD: &str = r#"{
 
 /// Replaces the first occurrence of `from` in the good scenario.
 fn with(from: &str, to: &str) -> String {
-    assert!(GOOD.contains(from), "test setup: {from} not in the scenario");
+    assert!(
+        GOOD.contains(from),
+        "test setup: {from} not in the scenario"
+    );
     GOOD.replacen(from, to, 1)
 }
 
@@ -37,7 +40,10 @@ fn the_good_scenario_is_accepted() {
 fn unknown_fields_are_named() {
     let (field, msg) = error_of(&with("\"duration\"", "\"durration\": 1, \"duration\""));
     assert_eq!(field, "durration", "{msg}");
-    let (field, msg) = error_of(&with("\"radius\": 0.01,", "\"radius\": 0.01, \"colour\": 3,"));
+    let (field, msg) = error_of(&with(
+        "\"radius\": 0.01,",
+        "\"radius\": 0.01, \"colour\": 3,",
+    ));
     assert!(field.starts_with("particles[0]"), "{field}: {msg}");
     assert!(msg.contains("colour"), "{msg}");
 }
@@ -54,7 +60,10 @@ fn non_positive_radius_is_rejected() {
 #[test]
 fn poisson_ratio_outside_its_range_is_rejected() {
     for bad in ["0.5", "0.7", "-1.0"] {
-        let (field, msg) = error_of(&with("\"poisson_ratio\": 0.2", &format!("\"poisson_ratio\": {bad}")));
+        let (field, msg) = error_of(&with(
+            "\"poisson_ratio\": 0.2",
+            &format!("\"poisson_ratio\": {bad}"),
+        ));
         assert_eq!(field, "materials.glass.poisson_ratio", "{msg}");
     }
 }
@@ -99,18 +108,30 @@ fn unknown_material_and_reserved_name_are_rejected() {
 
 #[test]
 fn unavailable_solver_is_named() {
-    let text = with("\"kind\": \"impact\",", "\"kind\": \"impact\", \"solver\": \"rapier-hertz\",");
+    let text = with(
+        "\"kind\": \"impact\",",
+        "\"kind\": \"impact\", \"solver\": \"rapier-hertz\",",
+    );
     let (field, _) = error_of(&text);
     assert_eq!(field, "solver");
-    let (field, _) = error_of(&with("\"kind\": \"impact\",", "\"kind\": \"impact\", \"solver\": \"pfc\","));
+    let (field, _) = error_of(&with(
+        "\"kind\": \"impact\",",
+        "\"kind\": \"impact\", \"solver\": \"pfc\",",
+    ));
     assert_eq!(field, "solver");
 }
 
 #[test]
 fn malformed_time_step_is_rejected() {
-    let text = with("\"duration\"", "\"time_step\": { \"safety\": 0.2, \"fixed\": 1e-7 }, \"duration\"");
+    let text = with(
+        "\"duration\"",
+        "\"time_step\": { \"safety\": 0.2, \"fixed\": 1e-7 }, \"duration\"",
+    );
     assert_eq!(error_of(&text).0, "time_step");
-    let text = with("\"duration\"", "\"time_step\": { \"safety\": -1 }, \"duration\"");
+    let text = with(
+        "\"duration\"",
+        "\"time_step\": { \"safety\": -1 }, \"duration\"",
+    );
     assert_eq!(error_of(&text).0, "time_step.safety");
 }
 
@@ -120,22 +141,39 @@ fn cli_validate_exits_non_zero_and_names_the_field() {
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.json");
     std::fs::write(&bad, with("\"radius\": 0.01", "\"radius\": -1")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_crush")).arg("validate").arg(&bad).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_crush"))
+        .arg("validate")
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("particles[0].radius"), "{stderr}");
     let good = dir.join("good.json");
     std::fs::write(&good, GOOD).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_crush")).arg("validate").arg(&good).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_crush"))
+        .arg("validate")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_crush"))
         .args(["run", good.to_str().unwrap(), "--out"])
         .arg(dir.join("run"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["contacts"][0]["wall"], 0);
     assert_eq!(summary["particles"].as_array().unwrap().len(), 2);
     std::fs::remove_dir_all(&dir).ok();

@@ -45,12 +45,18 @@ fn diametral_loading_between_platens_gives_q_of_eq_3() {
         let p = PrincipalStress::of(&stresses[0]);
         let d = 2.0 * r;
         let ratio = p.octahedral_shear() / (f / (d * d));
-        assert!((ratio / 0.9003 - 1.0).abs() < 0.005, "q/(F/d²) = {ratio} at F = {f} N");
+        assert!(
+            (ratio / 0.9003 - 1.0).abs() < 0.005,
+            "q/(F/d²) = {ratio} at F = {f} N"
+        );
         // The major principal direction is the loading axis.
         assert!(p.directions[0].z.abs() > 0.999);
         checked += 1;
     }
-    assert!(checked > 10, "the platen must load the sphere ({checked} checks)");
+    assert!(
+        checked > 10,
+        "the platen must load the sphere ({checked} checks)"
+    );
 }
 
 /// A cloud of frictional spheres with random velocities and no walls.
@@ -101,7 +107,11 @@ fn momentum_is_conserved_without_walls() {
 /// Final positions ordered by particle id.
 fn positions_by_id(dem: &DemSolver) -> Vec<Vector> {
     let p = dem.particles();
-    let mut v: Vec<(u64, Vector)> = p.id.iter().copied().zip(p.position.iter().copied()).collect();
+    let mut v: Vec<(u64, Vector)> =
+        p.id.iter()
+            .copied()
+            .zip(p.position.iter().copied())
+            .collect();
     v.sort_by_key(|e| e.0);
     v.into_iter().map(|e| e.1).collect()
 }
@@ -141,7 +151,10 @@ fn thread_count_does_not_change_a_single_bit() {
 fn spatial_sorting_only_reorders() {
     let run = |sort: bool| {
         let mut dem = cloud(9, 500);
-        let config = DemConfig { spatial_sort: sort, ..*dem.config() };
+        let config = DemConfig {
+            spatial_sort: sort,
+            ..*dem.config()
+        };
         let mut sorted = DemSolver::new(dem.materials().to_vec(), config);
         let p = dem.particles_mut();
         for i in 0..p.len() {
@@ -159,7 +172,11 @@ fn spatial_sorting_only_reorders() {
         positions_by_id(&sorted)
     };
     let (a, b) = (run(true), run(false));
-    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
     // Only the summation order differs: round-off, far below a nanometre.
     assert!(worst < 1e-12, "largest position difference {worst:e} m");
 }
@@ -192,5 +209,10 @@ fn hierarchical_grid_stays_efficient_at_1000_to_1() {
         multi.levels,
         per_pair(&single)
     );
-    assert!(multi.tested * 20 < single.tested, "hierarchy tests {} vs single {}", multi.tested, single.tested);
+    assert!(
+        multi.tested * 20 < single.tested,
+        "hierarchy tests {} vs single {}",
+        multi.tested,
+        single.tested
+    );
 }

@@ -4,6 +4,7 @@
 mod common;
 mod error;
 mod impact;
+mod single_particle;
 
 pub use common::{
     finite_vector, non_negative, positive, Common, DensityScalingSpec, Friction, SolverKind,
@@ -13,26 +14,29 @@ pub use error::ScenarioError;
 pub use impact::{
     check_overlaps, ImpactSetup, ImpactSpec, ParticleSpec, WallGeometrySpec, OVERLAP_TOLERANCE,
 };
+pub use single_particle::{SingleParticleSetup, SingleParticleSpec};
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::Path;
 
 /// What a scenario simulates, selected by its `kind` field.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Kind {
     /// Binary impacts and other short dynamic events.
     Impact(ImpactSpec),
+    /// Single-particle crushing tests between flat platens.
+    SingleParticle(SingleParticleSpec),
 }
 
+/// The `kind` names, as written in scenario files.
+pub const KINDS: [&str; 2] = ["impact", "single_particle"];
+
 /// A parsed scenario: the shared fields and the kind-specific ones.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// Fields every kind has.
-    #[serde(flatten)]
     pub common: Common,
     /// The kind and its fields.
-    #[serde(flatten)]
     pub kind: Kind,
 }
 
@@ -51,21 +55,68 @@ impl Scenario {
     }
 
     /// Parses and validates scenario JSON.
+    ///
+    /// The shared and the kind-specific fields are read from the same object by two
+    /// structs (no `#[serde(flatten)]`, which would lose the field paths in errors);
+    /// keys that neither knows are then rejected by name.
     pub fn from_json(text: &str) -> Result<Self, ScenarioError> {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| parse_error("(file)", &e, text))?;
-        let scenario: Scenario = serde_path_to_error::deserialize(&value).map_err(|e| {
-            let field = e.path().to_string();
-            ScenarioError::Parse {
-                field: if field == "." {
-                    "(top level)".into()
-                } else {
-                    field
-                },
-                reason: e.into_inner().to_string(),
+        let Some(object) = value.as_object() else {
+            return Err(ScenarioError::invalid(
+                "(top level)",
+                "a scenario must be a JSON object",
+            ));
+        };
+        let kind_name = match object.get("kind") {
+            Some(serde_json::Value::String(k)) => k.as_str(),
+            Some(other) => {
+                return Err(ScenarioError::invalid(
+                    "kind",
+                    format!("must be a string, got {other}"),
+                ))
             }
-        })?;
-        reject_unknown_top_level(&value, &scenario)?;
+            None => {
+                return Err(ScenarioError::invalid(
+                    "kind",
+                    format!("missing; expected one of {}", KINDS.join(", ")),
+                ))
+            }
+        };
+        let common: Common = parse_part(&value)?;
+        let (kind, known) = match kind_name {
+            "impact" => {
+                let spec: ImpactSpec = parse_part(&value)?;
+                let known = keys_of(&spec);
+                (Kind::Impact(spec), known)
+            }
+            "single_particle" => {
+                let spec: SingleParticleSpec = parse_part(&value)?;
+                let known = keys_of(&spec);
+                (Kind::SingleParticle(spec), known)
+            }
+            other => {
+                return Err(ScenarioError::invalid(
+                    "kind",
+                    format!(
+                        "unknown kind \"{other}\"; expected one of {}",
+                        KINDS.join(", ")
+                    ),
+                ))
+            }
+        };
+        let known: Vec<String> = known
+            .into_iter()
+            .chain(keys_of(&common))
+            .chain(["kind".to_string()])
+            .collect();
+        if let Some(k) = object.keys().find(|k| !known.contains(k)) {
+            return Err(ScenarioError::Parse {
+                field: k.clone(),
+                reason: format!("unknown field; expected one of: {}", known.join(", ")),
+            });
+        }
+        let scenario = Scenario { common, kind };
         scenario.validate()?;
         Ok(scenario)
     }
@@ -77,13 +128,14 @@ impl Scenario {
             return Err(ScenarioError::invalid(
                 "solver",
                 format!(
-                    "{:?} is not available in this build yet; use \"dem\"",
+                    "{} is not available in this build yet; use \"dem\"",
                     serde_json::to_string(&self.common.solver).unwrap_or_default()
                 ),
             ));
         }
         match &self.kind {
             Kind::Impact(spec) => spec.setup(&self.common).map(|_| ()),
+            Kind::SingleParticle(spec) => spec.setup(&self.common).map(|_| ()),
         }
     }
 
@@ -93,30 +145,28 @@ impl Scenario {
     }
 }
 
-/// Top-level fields are flattened from two structs, where serde cannot deny unknown
-/// fields itself: any input key that the parsed scenario does not serialise back is
-/// unknown.
-fn reject_unknown_top_level(
+/// Deserialises one part of a scenario, reporting the path of the offending field.
+fn parse_part<T: serde::de::DeserializeOwned>(
     value: &serde_json::Value,
-    parsed: &Scenario,
-) -> Result<(), ScenarioError> {
-    let known = serde_json::to_value(parsed)
-        .map_err(|e| ScenarioError::invalid("(top level)", e.to_string()))?;
-    let (Some(input), Some(known)) = (value.as_object(), known.as_object()) else {
-        return Err(ScenarioError::invalid(
-            "(top level)",
-            "a scenario must be a JSON object",
-        ));
-    };
-    match input.keys().find(|k| !known.contains_key(*k)) {
-        Some(k) => Err(ScenarioError::Parse {
-            field: k.clone(),
-            reason: format!(
-                "unknown field; expected one of: {}",
-                known.keys().cloned().collect::<Vec<_>>().join(", ")
-            ),
-        }),
-        None => Ok(()),
+) -> Result<T, ScenarioError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let field = e.path().to_string();
+        ScenarioError::Parse {
+            field: if field == "." {
+                "(top level)".into()
+            } else {
+                field
+            },
+            reason: e.into_inner().to_string(),
+        }
+    })
+}
+
+/// The top-level keys a part knows: those it serialises back.
+fn keys_of<T: Serialize>(part: &T) -> Vec<String> {
+    match serde_json::to_value(part) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+        _ => Vec::new(),
     }
 }
 

@@ -2,6 +2,8 @@
 
 mod error;
 mod impact;
+mod single_particle;
 
 pub use error::SceneError;
 pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome};
+pub use single_particle::{run_single_particle, CrushTest, SingleParticleSummary};

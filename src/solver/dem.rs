@@ -233,7 +233,9 @@ impl DemSolver {
             wall.shape.translate(&dx);
         }
         self.time += dt;
-        if self.list.is_stale(&self.particles.position, &self.particles.radius)
+        if self
+            .list
+            .is_stale(&self.particles.position, &self.particles.radius)
             || self.walls_near.is_stale(&self.walls)
         {
             self.rebuild_lists();
@@ -397,7 +399,10 @@ impl DemSolver {
                     let inertia = 0.4 * m * radius[i] * radius[i];
                     let Load { force, torque } = load[i];
                     let (force, torque) = if alpha > 0.0 {
-                        (local_damping(force, v, alpha), local_damping(torque, w, alpha))
+                        (
+                            local_damping(force, v, alpha),
+                            local_damping(torque, w, alpha),
+                        )
                     } else {
                         (force, torque)
                     };
@@ -729,6 +734,21 @@ fn sign(x: f64) -> f64 {
         -1.0
     } else {
         0.0
+    }
+}
+
+impl crate::breakage::Crushable for DemSolver {
+    fn particle_store(&self) -> &ParticleStore {
+        &self.particles
+    }
+
+    fn sim_time(&self) -> f64 {
+        self.time
+    }
+
+    fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
+        self.dirty = true;
+        self.particles.apply_breakages(breakages)
     }
 }
 

@@ -13,7 +13,9 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use rand::{Rng, SeedableRng};
 use rapier_crush::packing::{insert_random, CylinderRegion};
-use rapier_crush::{Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape};
+use rapier_crush::{
+    Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape,
+};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -62,7 +64,9 @@ const CYLINDER_RADIUS: f64 = 15e-3;
 
 /// Runs the benchmarks and prints a table.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let all = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let all = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let wants = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
     let mut figures = Vec::new();
     let thread_counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
@@ -77,7 +81,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
         for &t in &thread_counts {
-            figures.push(in_pool(t, || hold(pack.clone(), "poly20k", "hold at 1 MPa, platen fixed", args.steps, t))?);
+            figures.push(in_pool(t, || {
+                hold(
+                    pack.clone(),
+                    "poly20k",
+                    "hold at 1 MPa, platen fixed",
+                    args.steps,
+                    t,
+                )
+            })?);
         }
     }
     if wants("peer20k") {
@@ -87,21 +99,45 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 figures.push(in_pool(t, || servo_window(pack.clone(), args.steps, t))?);
             }
         } else {
-            eprintln!("peer20k: skipped, {} not found", args.peer_packing.display());
+            eprintln!(
+                "peer20k: skipped, {} not found",
+                args.peer_packing.display()
+            );
         }
     }
     println!(
         "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9} {:>13} {:>10} {:>8} {:>8} {:>7}",
-        "case", "phase", "threads", "N", "steps", "wall s", "pstep/s", "dt s", "contacts", "listed", "builds"
+        "case",
+        "phase",
+        "threads",
+        "N",
+        "steps",
+        "wall s",
+        "pstep/s",
+        "dt s",
+        "contacts",
+        "listed",
+        "builds"
     );
     for f in &figures {
         println!(
             "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9.2} {:>13.3e} {:>10.3e} {:>8} {:>8} {:>7}",
-            f.case, f.phase, f.threads, f.particles, f.steps, f.wall_s, f.particle_steps_per_s, f.dt, f.contacts, f.candidates, f.list_builds
+            f.case,
+            f.phase,
+            f.threads,
+            f.particles,
+            f.steps,
+            f.wall_s,
+            f.particle_steps_per_s,
+            f.dt,
+            f.contacts,
+            f.candidates,
+            f.list_builds
         );
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&figures)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, serde_json::to_string_pretty(&figures)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
 }
@@ -124,7 +160,15 @@ fn contacts(dem: &DemSolver) -> usize {
     n
 }
 
-fn figure(case: &str, phase: &str, threads: usize, dem: &DemSolver, steps: u64, wall_s: f64, builds0: usize) -> Figure {
+fn figure(
+    case: &str,
+    phase: &str,
+    threads: usize,
+    dem: &DemSolver,
+    steps: u64,
+    wall_s: f64,
+    builds0: usize,
+) -> Figure {
     Figure {
         case: case.into(),
         phase: phase.into(),
@@ -184,7 +228,14 @@ fn pour_620() -> Result<DemSolver> {
             break;
         }
     }
-    let mut dem = rebuilt(&dem, dem.materials().to_vec(), DemConfig { gravity: Vector::new(0.0, 0.0, -9.81), ..*dem.config() });
+    let mut dem = rebuilt(
+        &dem,
+        dem.materials().to_vec(),
+        DemConfig {
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            ..*dem.config()
+        },
+    );
     for _ in 0..10_000 {
         dem.step();
     }
@@ -213,7 +264,9 @@ fn rebuilt(dem: &DemSolver, materials: Vec<Material>, config: DemConfig) -> DemS
 
 fn top_of(dem: &DemSolver) -> f64 {
     let p = dem.particles();
-    (0..p.len()).map(|i| p.position[i].z + p.radius[i]).fold(f64::MIN, f64::max)
+    (0..p.len())
+        .map(|i| p.position[i].z + p.radius[i])
+        .fold(f64::MIN, f64::max)
 }
 
 /// Adds a platen (a disk the size of the cylinder) `gap` above the highest grain.
@@ -273,16 +326,35 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
         }
         let h = platen_z(&dem, platen);
         let e = area * h / dem.particles().solid_volume() - 1.0;
-        eprintln!("  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}", dem.walls()[platen].force.z / area / 1e6);
+        eprintln!(
+            "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
+            dem.walls()[platen].force.z / area / 1e6
+        );
     }
-    let compress = figure("oedo620", "servo 0.1→10 MPa", threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    let compress = figure(
+        "oedo620",
+        "servo 0.1→10 MPa",
+        threads,
+        &dem,
+        dem.steps() - s0,
+        start.elapsed().as_secs_f64(),
+        b0,
+    );
     dem.walls_mut()[platen].velocity = Vector::zeros();
     let (s1, b1) = (dem.steps(), dem.neighbor_stats().1);
     let start = Instant::now();
     for _ in 0..20_000 {
         dem.step();
     }
-    let held = figure("oedo620", "hold at 10 MPa", threads, &dem, dem.steps() - s1, start.elapsed().as_secs_f64(), b1);
+    let held = figure(
+        "oedo620",
+        "hold at 10 MPa",
+        threads,
+        &dem,
+        dem.steps() - s1,
+        start.elapsed().as_secs_f64(),
+        b1,
+    );
     dem.check_finite().map_err(anyhow::Error::msg)?;
     Ok(vec![compress, held])
 }
@@ -295,8 +367,13 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
 fn expand_poly20k() -> Result<DemSolver> {
     let n = 20_000;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20_000);
-    let radii: Vec<f64> = (0..n).map(|_| 0.5 * (0.25e-3 + 1.0e-3 * rng.random::<f64>())).collect();
-    let solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let radii: Vec<f64> = (0..n)
+        .map(|_| 0.5 * (0.25e-3 + 1.0e-3 * rng.random::<f64>()))
+        .collect();
+    let solid: f64 = radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
     let region = CylinderRegion {
         radius: CYLINDER_RADIUS,
@@ -358,7 +435,15 @@ fn hold(mut dem: DemSolver, case: &str, phase: &str, steps: u64, threads: usize)
     for _ in 0..steps {
         dem.step();
     }
-    let f = figure(case, phase, threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    let f = figure(
+        case,
+        phase,
+        threads,
+        &dem,
+        dem.steps() - s0,
+        start.elapsed().as_secs_f64(),
+        b0,
+    );
     dem.check_finite().map_err(anyhow::Error::msg)?;
     Ok(f)
 }
@@ -366,14 +451,19 @@ fn hold(mut dem: DemSolver, case: &str, phase: &str, steps: u64, threads: usize)
 /// The peers' `in.bench20k`: the shared packing, gravity, a servo platen 1 µm above the
 /// highest grain with target 10 MPa, `steps` timed steps at dt = 7.901e-8 s.
 fn peer_20k(path: &std::path::Path) -> Result<DemSolver> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let config = DemConfig::default()
         .with_gravity(Vector::new(0.0, 0.0, -9.81))
         .with_friction(0.5)
         .with_damping(Damping::Viscous { restitution: 0.5 })
         .with_time_step(TimeStep::Fixed(7.901e-8));
     let mut dem = DemSolver::new(vec![QUARTZ], config);
-    for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty()) {
+    for (k, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty())
+    {
         let v: Vec<f64> = line
             .split_whitespace()
             .map(str::parse)
@@ -402,7 +492,15 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
         servo(&mut dem, platen, 10e6 * area);
         dem.step();
     }
-    let f = figure("peer20k", "gravity bed + servo platen", threads, &dem, dem.steps() - s0, start.elapsed().as_secs_f64(), b0);
+    let f = figure(
+        "peer20k",
+        "gravity bed + servo platen",
+        threads,
+        &dem,
+        dem.steps() - s0,
+        start.elapsed().as_secs_f64(),
+        b0,
+    );
     dem.check_finite().map_err(anyhow::Error::msg)?;
     Ok(f)
 }

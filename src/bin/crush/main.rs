@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::scenario::{Kind, Scenario};
-use rapier_crush::scene::run_impact;
+use rapier_crush::scene::{run_impact, run_single_particle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -102,6 +102,24 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
                 started.elapsed().as_secs_f64()
             );
         }
+        Kind::SingleParticle(spec) => {
+            let setup = spec.setup(&s.common)?;
+            let started = std::time::Instant::now();
+            let summary = run_single_particle(&setup, s.common.dem_config(), s.common.seed)?;
+            write_json(&dir.join("summary.json"), &summary)?;
+            match &summary.weibull_fit {
+                Some(fit) => eprintln!(
+                    "single_particle: {} tests, Weibull fit m = {:.2} ± {:.2}, q0 = {:.2} MPa, mean q/(F/d²) = {:.4}, {:.2} s wall",
+                    summary.tests.len(),
+                    fit.modulus,
+                    fit.modulus_std_error,
+                    fit.q0 / 1e6,
+                    summary.mean_q_over_characteristic,
+                    started.elapsed().as_secs_f64()
+                ),
+                None => eprintln!("single_particle: {} tests (too few for a Weibull fit)", summary.tests.len()),
+            }
+        }
     }
     Ok(())
 }
@@ -109,6 +127,7 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
 fn kind_name(k: &Kind) -> &'static str {
     match k {
         Kind::Impact(_) => "impact",
+        Kind::SingleParticle(_) => "single_particle",
     }
 }
 

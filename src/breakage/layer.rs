@@ -1,0 +1,345 @@
+//! The crushing layer: each particle's strength, the periodic breakage pass, and the
+//! breakage log. It sees particles and contacts only through [`Crushable`], so it runs
+//! unchanged on any solver variant.
+
+use super::criterion::Criterion;
+use super::mechanism::Mechanism;
+use crate::contacts::ContactSource;
+use crate::math::{Matrix, Vector};
+use crate::particles::{MaterialId, ParticleStore};
+use crate::strength::StrengthModel;
+use crate::stress::{particle_stresses, PrincipalStress};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// What the crushing layer needs from a solver: its particles, its contacts, its clock,
+/// and a way to swap broken particles for fragments.
+pub trait Crushable: ContactSource {
+    /// The particles.
+    fn particle_store(&self) -> &ParticleStore;
+    /// Simulated time (s).
+    fn sim_time(&self) -> f64;
+    /// Removes each broken particle and inserts its fragments; returns the new ids of
+    /// each breakage's fragments, in order.
+    fn apply_breakages(&mut self, breakages: &[Breakage]) -> Vec<Vec<u64>>;
+}
+
+/// Settings of the breakage pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BreakageConfig {
+    /// The stress measure compared with strength.
+    pub criterion: Criterion,
+    /// Fragment count and arrangement.
+    pub mechanism: Mechanism,
+    /// Simulated time between passes (s); the paper used 0.003 s.
+    pub interval: f64,
+}
+
+impl Default for BreakageConfig {
+    fn default() -> Self {
+        Self {
+            criterion: Criterion::OctahedralShear,
+            mechanism: Mechanism::Split2,
+            interval: 0.003,
+        }
+    }
+}
+
+/// One fragment to insert.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fragment {
+    /// Centre (m).
+    pub position: Vector,
+    /// The parent's rigid-body velocity at this centre, v + ω × (x_f − x_p) (m/s).
+    pub velocity: Vector,
+    /// The parent's angular velocity (rad/s).
+    pub angular_velocity: Vector,
+    /// Radius (m).
+    pub radius: f64,
+    /// Exactly the parent's mass divided by the fragment count (kg).
+    pub mass: f64,
+    /// Material, the parent's.
+    pub material: MaterialId,
+}
+
+/// A particle that fails, and what replaces it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Breakage {
+    /// Index of the parent in the store at the time of the pass.
+    pub index: usize,
+    /// Stable id of the parent.
+    pub id: u64,
+    /// The parent's radius (m).
+    pub radius: f64,
+    /// The criterion value that reached the strength (Pa).
+    pub criterion_value: f64,
+    /// The parent's strength (Pa).
+    pub strength: f64,
+    /// The parent's principal stresses and directions.
+    pub principal: PrincipalStress,
+    /// The fragments.
+    pub fragments: Vec<Fragment>,
+}
+
+/// One entry of the breakage log.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BreakageEvent {
+    /// Simulated time of the pass (s).
+    pub time: f64,
+    /// Id of the particle that broke.
+    pub particle: u64,
+    /// Id of its parent (`None` for an original particle).
+    pub parent: Option<u64>,
+    /// Its generation (0 for original particles).
+    pub generation: u32,
+    /// Its diameter (m).
+    pub diameter: f64,
+    /// The criterion value at failure (Pa): q for the paper's criterion.
+    pub q: f64,
+    /// Its strength (Pa).
+    pub strength: f64,
+    /// Principal stresses σ₁ ≥ σ₂ ≥ σ₃ (Pa, compression positive).
+    pub principal_stresses: [f64; 3],
+    /// Ids of the fragments.
+    pub fragments: Vec<u64>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Grain {
+    strength: f64,
+    generation: u32,
+    parent: Option<u64>,
+}
+
+/// Strengths, breakage passes and the log for one scene.
+///
+/// ```
+/// use rapier_crush::breakage::{BreakageConfig, CrushingLayer};
+/// use rapier_crush::strength::StrengthModel;
+/// let layer = CrushingLayer::new(StrengthModel::weibull(3.3, 37.5e6, 2e-3), BreakageConfig::default(), 7);
+/// assert!(layer.events().is_empty());
+/// ```
+#[derive(Clone, Debug)]
+pub struct CrushingLayer {
+    strength: StrengthModel,
+    config: BreakageConfig,
+    rng: ChaCha8Rng,
+    /// Indexed by particle id; `None` until registered.
+    grains: Vec<Option<Grain>>,
+    events: Vec<BreakageEvent>,
+    next_pass: f64,
+    stress: Vec<Matrix>,
+}
+
+impl CrushingLayer {
+    /// A layer drawing strengths from `strength` with a ChaCha8 stream seeded by `seed`.
+    pub fn new(strength: StrengthModel, config: BreakageConfig, seed: u64) -> Self {
+        Self {
+            strength,
+            config,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            grains: Vec::new(),
+            events: Vec::new(),
+            next_pass: config.interval,
+            stress: Vec::new(),
+        }
+    }
+
+    /// The strength model.
+    pub fn strength_model(&self) -> &StrengthModel {
+        &self.strength
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &BreakageConfig {
+        &self.config
+    }
+
+    /// Draws a strength for every particle not yet known, in index order (so the same
+    /// particles and seed give the same strengths). Original particles are generation 0.
+    pub fn register(&mut self, particles: &ParticleStore) {
+        for i in 0..particles.len() {
+            let id = particles.id[i];
+            if self.grain(id).is_none() {
+                let s = self
+                    .strength
+                    .sample(2.0 * particles.radius[i], &mut self.rng);
+                self.set_grain(
+                    id,
+                    Grain {
+                        strength: s,
+                        generation: 0,
+                        parent: None,
+                    },
+                );
+            }
+        }
+    }
+
+    fn grain(&self, id: u64) -> Option<Grain> {
+        self.grains.get(id as usize).copied().flatten()
+    }
+
+    fn set_grain(&mut self, id: u64, g: Grain) {
+        let k = id as usize;
+        if self.grains.len() <= k {
+            self.grains.resize(k + 1, None);
+        }
+        self.grains[k] = Some(g);
+    }
+
+    /// The strength of particle `id` (Pa); infinite if unbreakable, `None` if unknown.
+    pub fn strength_of(&self, id: u64) -> Option<f64> {
+        self.grain(id).map(|g| g.strength)
+    }
+
+    /// The generation of particle `id` (0 for original particles).
+    pub fn generation_of(&self, id: u64) -> Option<u32> {
+        self.grain(id).map(|g| g.generation)
+    }
+
+    /// The breakage log.
+    pub fn events(&self) -> &[BreakageEvent] {
+        &self.events
+    }
+
+    /// Whether a pass is due at `time` (s).
+    pub fn is_due(&self, time: f64) -> bool {
+        time >= self.next_pass
+    }
+
+    /// Postpones the next pass to `interval` after `time`: used to wait for the
+    /// artificial energy of new fragments to dissipate.
+    pub fn restart_clock(&mut self, time: f64) {
+        self.next_pass = time + self.config.interval;
+    }
+
+    /// Tests every breakable particle against the current contacts and returns all that
+    /// fail, with their fragments. The stress tensors are computed only here.
+    pub fn find_breakages(
+        &mut self,
+        particles: &ParticleStore,
+        contacts: &dyn ContactSource,
+    ) -> Vec<Breakage> {
+        self.register(particles);
+        particle_stresses(particles, contacts, &mut self.stress);
+        let max_force = if self.config.criterion.needs_contact_forces() {
+            largest_normal_force(particles.len(), contacts)
+        } else {
+            Vec::new()
+        };
+        let mut out = Vec::new();
+        for i in 0..particles.len() {
+            let Some(g) = self.grain(particles.id[i]) else {
+                continue;
+            };
+            let d = 2.0 * particles.radius[i];
+            if !g.strength.is_finite() || self.stress[i] == Matrix::zeros() {
+                continue;
+            }
+            let principal = PrincipalStress::of(&self.stress[i]);
+            let value = self.config.criterion.value(
+                &principal,
+                max_force.get(i).copied().unwrap_or(0.0),
+                d,
+            );
+            if value >= g.strength {
+                out.push(Breakage {
+                    index: i,
+                    id: particles.id[i],
+                    radius: particles.radius[i],
+                    criterion_value: value,
+                    strength: g.strength,
+                    fragments: self.fragments_of(particles, i, &principal),
+                    principal,
+                });
+            }
+        }
+        out
+    }
+
+    fn fragments_of(
+        &self,
+        p: &ParticleStore,
+        i: usize,
+        principal: &PrincipalStress,
+    ) -> Vec<Fragment> {
+        let m = self.config.mechanism;
+        let (x, v, w) = (p.position[i], p.velocity[i], p.angular_velocity[i]);
+        let radius = m.fragment_radius(p.radius[i]);
+        let mass = p.mass[i] / m.count() as f64;
+        m.offsets(p.radius[i], principal)
+            .into_iter()
+            .map(|o| Fragment {
+                position: x + o,
+                velocity: v + w.cross(&o),
+                angular_velocity: w,
+                radius,
+                mass,
+                material: p.material[i],
+            })
+            .collect()
+    }
+
+    /// Records applied breakages: draws each fragment's strength from the size law,
+    /// sets its generation to its parent's plus one, and logs the events.
+    pub fn record(&mut self, time: f64, breakages: &[Breakage], fragment_ids: &[Vec<u64>]) {
+        for (b, ids) in breakages.iter().zip(fragment_ids) {
+            let parent = self.grain(b.id);
+            let generation = parent.map_or(0, |g| g.generation);
+            for (f, &id) in b.fragments.iter().zip(ids) {
+                let s = self.strength.sample(2.0 * f.radius, &mut self.rng);
+                self.set_grain(
+                    id,
+                    Grain {
+                        strength: s,
+                        generation: generation + 1,
+                        parent: Some(b.id),
+                    },
+                );
+            }
+            self.events.push(BreakageEvent {
+                time,
+                particle: b.id,
+                parent: parent.and_then(|g| g.parent),
+                generation,
+                diameter: 2.0 * b.radius,
+                q: b.criterion_value,
+                strength: b.strength,
+                principal_stresses: b.principal.values,
+                fragments: ids.clone(),
+            });
+        }
+    }
+
+    /// Runs a breakage pass on `solver` if one is due: finds all failures, replaces them
+    /// at once, records them, and schedules the next pass. Returns the number broken.
+    pub fn step<S: Crushable>(&mut self, solver: &mut S) -> usize {
+        let time = solver.sim_time();
+        if !self.is_due(time) {
+            return 0;
+        }
+        self.restart_clock(time);
+        let found = self.find_breakages(solver.particle_store(), &*solver);
+        if found.is_empty() {
+            return 0;
+        }
+        let ids = solver.apply_breakages(&found);
+        self.record(time, &found, &ids);
+        found.len()
+    }
+}
+
+/// The largest normal contact force on each particle (N).
+fn largest_normal_force(n: usize, contacts: &dyn ContactSource) -> Vec<f64> {
+    let mut out = vec![0.0_f64; n];
+    contacts.for_each_contact(&mut |c| {
+        let f = -c.force.dot(&c.normal);
+        out[c.particle] = out[c.particle].max(f);
+        if let crate::contacts::Partner::Particle(j) = c.partner {
+            out[j] = out[j].max(f);
+        }
+    });
+    out
+}

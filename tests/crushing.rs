@@ -1,0 +1,254 @@
+//! The crushing layer: single-particle tests against eq. (3) and the input Weibull
+//! modulus, conservation over many generations of breakage, fragment placement in a
+//! known stress state, and the comminution limit.
+
+use rapier_crush::breakage::{BreakageConfig, Criterion, CrushingLayer, Mechanism};
+use rapier_crush::contacts::{ContactRecord, ContactSource, Partner};
+use rapier_crush::scenario::{Kind, Scenario};
+use rapier_crush::scene::run_single_particle;
+use rapier_crush::strength::StrengthModel;
+use rapier_crush::{
+    Damping, DemConfig, DemSolver, Material, ParticleStore, Sphere, Vector, Wall, WallShape,
+};
+
+fn quartz() -> Material {
+    Material::new(28e9, 0.25, 2650.0)
+}
+
+#[test]
+fn single_particle_tests_follow_eq_3_and_recover_the_modulus() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/single_particle_silica.json"
+    ))
+    .unwrap();
+    let s = Scenario::from_json(&text).unwrap();
+    let Kind::SingleParticle(spec) = &s.kind else {
+        panic!("not a single-particle scenario")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    assert!(setup.count >= 100);
+    let summary = run_single_particle(&setup, s.common.dem_config(), s.common.seed).unwrap();
+    for t in &summary.tests {
+        let ratio = t.octahedral_shear / t.characteristic_stress;
+        assert!((ratio / 0.900 - 1.0).abs() < 0.005, "q/(F/d²) = {ratio}");
+        // Failure is detected at the first step past the strength.
+        assert!(t.octahedral_shear >= t.strength && t.octahedral_shear < 1.01 * t.strength);
+    }
+    let fit = summary.weibull_fit.unwrap();
+    let m = setup.strength.modulus;
+    assert!(
+        (fit.modulus - m).abs() < 3.0 * fit.modulus_std_error,
+        "fitted {fit:?} for m = {m}"
+    );
+    assert!((fit.q0 / setup.strength.q0 - 1.0).abs() < 0.05, "{fit:?}");
+}
+
+/// Contacts given by hand: a sphere at the origin loaded by opposite force pairs.
+struct Loads(Vec<(Vector, f64)>, f64);
+
+impl ContactSource for Loads {
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
+        for &(axis, force) in &self.0 {
+            for s in [1.0, -1.0] {
+                let n = axis * s;
+                f(&ContactRecord {
+                    particle: 0,
+                    partner: Partner::Wall(0),
+                    point: n * self.1,
+                    normal: n,
+                    overlap: 1e-9,
+                    force: -n * force,
+                });
+            }
+        }
+    }
+}
+
+#[test]
+fn fragments_follow_the_principal_directions_of_a_known_stress_state() {
+    let r = 1e-3;
+    let mut store = ParticleStore::new();
+    store.push(Sphere::at_rest(Vector::zeros(), r, 0), &[quartz()]);
+    let e1 = Vector::new(1.0, 1.0, 0.0).normalize();
+    let e2 = Vector::new(-1.0, 1.0, 1.0).normalize();
+    let e3 = e1.cross(&e2);
+    // σ₁ along e1 (largest force), σ₂ along e2, σ₃ along e3 (smallest).
+    let loads = Loads(vec![(e1, 300.0), (e2, 120.0), (e3, 40.0)], r);
+    for mechanism in [
+        Mechanism::Split2,
+        Mechanism::Trilateral3,
+        Mechanism::Quadrilateral4,
+    ] {
+        let config = BreakageConfig {
+            criterion: Criterion::OctahedralShear,
+            mechanism,
+            interval: 0.0,
+        };
+        let mut layer = CrushingLayer::new(StrengthModel::weibull(3.3, 1.0, 2e-3), config, 1);
+        let found = layer.find_breakages(&store, &loads);
+        assert_eq!(found.len(), 1);
+        let b = &found[0];
+        assert!((b.principal.directions[0].dot(&e1).abs() - 1.0).abs() < 1e-12);
+        assert!((b.principal.directions[2].dot(&e3).abs() - 1.0).abs() < 1e-12);
+        let rf = mechanism.fragment_radius(r);
+        for f in &b.fragments {
+            assert!(
+                f.position.norm() + f.radius <= r * (1.0 + 1e-12),
+                "inside the parent"
+            );
+            assert!((f.radius - rf).abs() < 1e-18);
+            // Every fragment lies in the σ₁–σ₃ plane; Split2 exactly on the σ₃ axis.
+            assert!(f.position.dot(&e2).abs() < 1e-15);
+            if mechanism == Mechanism::Split2 {
+                assert!((f.position.normalize().dot(&e3).abs() - 1.0).abs() < 1e-12);
+            }
+        }
+        let m_total: f64 = b.fragments.iter().map(|f| f.mass).sum();
+        assert!((m_total / store.mass[0] - 1.0).abs() < 1e-15);
+    }
+}
+
+/// A box of grains squeezed by a platen, with strengths so low that everything breaks
+/// at every pass.
+fn weak_box(mechanism: Mechanism, comminution_limit: Option<f64>) -> (DemSolver, CrushingLayer) {
+    let config = DemConfig::default()
+        .with_friction(0.3)
+        .with_damping(Damping::Local { alpha: 0.7 });
+    let mut dem = DemSolver::new(vec![quartz()], config);
+    let r = 1e-3;
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..3 {
+                let x = Vector::new(i as f64, j as f64, k as f64) * 2.0 * r + Vector::repeat(r);
+                dem.add_particle(Sphere::at_rest(x, r, 0));
+            }
+        }
+    }
+    let side = 8.0 * r;
+    for (axis, lo) in [(Vector::x(), 0.0), (Vector::y(), 0.0), (Vector::z(), 0.0)] {
+        dem.add_wall(Wall::new(WallShape::Plane {
+            point: axis * lo,
+            normal: axis,
+        }));
+        if axis != Vector::z() {
+            dem.add_wall(Wall::new(WallShape::Plane {
+                point: axis * side,
+                normal: -axis,
+            }));
+        }
+    }
+    dem.add_wall(
+        Wall::new(WallShape::Plane {
+            point: Vector::z() * 6.0 * r,
+            normal: -Vector::z(),
+        })
+        .with_velocity(Vector::new(0.0, 0.0, -0.05)),
+    );
+    let mut strength = StrengthModel::weibull(3.3, 1e3, 2e-3);
+    strength.comminution_limit = comminution_limit;
+    let breakage = BreakageConfig {
+        criterion: Criterion::OctahedralShear,
+        mechanism,
+        interval: 2e-5,
+    };
+    (dem, CrushingLayer::new(strength, breakage, 3))
+}
+
+#[test]
+fn mass_and_momentum_are_conserved_over_many_generations() {
+    let (mut dem, mut layer) = weak_box(Mechanism::Split2, None);
+    dem.prepare();
+    let m0 = dem.particles().total_mass();
+    let mut broken = 0;
+    while layer
+        .events()
+        .iter()
+        .map(|e| e.generation)
+        .max()
+        .unwrap_or(0)
+        < 6
+        && dem.time() < 0.02
+    {
+        dem.step();
+        let before = dem.particles().momentum();
+        let n = layer.step(&mut dem);
+        if n > 0 {
+            broken += n;
+            // A pass replaces particles without changing momentum (no force acts).
+            let after = dem.particles().momentum();
+            assert!(
+                (after - before).norm() <= 1e-12 * before.norm().max(m0 * 1e-3),
+                "momentum {before:?} → {after:?}"
+            );
+        }
+    }
+    let generations = layer.events().iter().map(|e| e.generation).max().unwrap();
+    assert!(
+        generations >= 6,
+        "only {generations} generations ({broken} breakages)"
+    );
+    let err = (dem.particles().total_mass() / m0 - 1.0).abs();
+    assert!(
+        err < 1e-12,
+        "relative mass error {err:e} after {broken} breakages"
+    );
+    // Every fragment is one generation below its parent, and no particle left the box.
+    for e in layer.events() {
+        for &f in &e.fragments {
+            assert_eq!(layer.generation_of(f), Some(e.generation + 1));
+        }
+    }
+    dem.check_finite().unwrap();
+    for (x, r) in dem.particles().position.iter().zip(&dem.particles().radius) {
+        assert!(
+            x.iter().all(|&c| c > -0.5 * r && c < 8e-3 + 0.5 * r),
+            "escaped: {x:?}"
+        );
+    }
+}
+
+#[test]
+fn comminution_limit_holds() {
+    let limit = 1.0e-3;
+    let (mut dem, mut layer) = weak_box(Mechanism::Quadrilateral4, Some(limit));
+    while dem.time() < 3e-3 {
+        dem.step();
+        layer.step(&mut dem);
+    }
+    assert!(!layer.events().is_empty());
+    for e in layer.events() {
+        assert!(
+            e.diameter > limit,
+            "a particle of {} m ≤ the limit broke",
+            e.diameter
+        );
+    }
+    let p = dem.particles();
+    for (i, r) in p.radius.iter().enumerate() {
+        if 2.0 * r <= limit {
+            assert_eq!(layer.strength_of(p.id[i]), Some(f64::INFINITY));
+        }
+    }
+    // Quadrilateral fragments of 2 mm grains are 1.26 mm, then 0.79 mm: the second
+    // generation exists and is unbreakable.
+    assert!(p.radius.iter().any(|r| 2.0 * r <= limit));
+}
+
+#[test]
+fn breakage_log_records_the_event() {
+    let (mut dem, mut layer) = weak_box(Mechanism::Trilateral3, None);
+    while layer.events().is_empty() && dem.time() < 0.01 {
+        dem.step();
+        layer.step(&mut dem);
+    }
+    let e = &layer.events()[0];
+    assert_eq!(e.fragments.len(), 3);
+    assert!(e.q >= e.strength);
+    assert!(
+        e.principal_stresses[0] >= e.principal_stresses[1]
+            && e.principal_stresses[1] >= e.principal_stresses[2]
+    );
+    assert_eq!(e.generation, 0);
+    assert!((e.diameter - 2e-3).abs() < 1e-15);
+}
