@@ -32,15 +32,21 @@ fn diametral_loading_between_platens_gives_q_of_eq_3() {
     );
     let mut stresses = Vec::new();
     let mut checked = 0;
-    while dem.time() < 2e-4 {
+    while dem.time() < 2e-3 {
         dem.step();
-        if dem.steps() % 50 != 0 {
+        if dem.steps() % 200 != 0 {
             continue;
         }
-        let f = dem.walls()[1].force.z;
-        if f < 1.0 {
+        let (top, bottom) = (dem.walls()[1].force.z, -dem.walls()[0].force.z);
+        if top < 10.0 {
             continue;
         }
+        // Quasi-static: both platens carry the same force.
+        assert!(
+            (top / bottom - 1.0).abs() < 0.01,
+            "top {top} N, bottom {bottom} N"
+        );
+        let f = 0.5 * (top + bottom);
         particle_stresses(dem.particles(), &dem, &mut stresses);
         let p = PrincipalStress::of(&stresses[0]);
         let d = 2.0 * r;
@@ -82,7 +88,7 @@ fn cloud(seed: u64, n: usize) -> DemSolver {
     // Converge the cloud so that it collides.
     let centre = Vector::repeat(0.5 * (side - 1) as f64 * 2.05e-3);
     for i in 0..n {
-        let inward = (centre - dem.particles().position[i]) * 100.0;
+        let inward = (centre - dem.particles().position[i]) * 1000.0;
         let v = dem.particles().velocity[i] + inward;
         dem.set_velocity(i, v);
     }
@@ -94,12 +100,17 @@ fn momentum_is_conserved_without_walls() {
     let mut dem = cloud(11, 300);
     let p0 = dem.particles().momentum();
     let scale = dem.particles().total_mass() * 1.0;
-    for _ in 0..3000 {
-        dem.step();
-    }
     let mut contacts = 0;
-    rapier_crush::ContactSource::for_each_contact(&dem, &mut |_| contacts += 1);
-    assert!(contacts > 50, "the cloud must be colliding ({contacts})");
+    for k in 0..3000 {
+        dem.step();
+        if k % 100 == 0 {
+            rapier_crush::ContactSource::for_each_contact(&dem, &mut |_| contacts += 1);
+        }
+    }
+    assert!(
+        contacts > 500,
+        "the cloud must be colliding ({contacts} contacts sampled)"
+    );
     let drift = (dem.particles().momentum() - p0).norm() / scale;
     assert!(drift < 1e-13, "momentum drift {drift:e}");
 }
