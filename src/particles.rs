@@ -7,6 +7,9 @@ use crate::math::Vector;
 /// Index of a material in a scene's material table.
 pub type MaterialId = usize;
 
+/// The `family` of a particle that is not a fragment.
+pub const NO_FAMILY: u64 = u64::MAX;
+
 /// A single sphere, used to add particles to a [`ParticleStore`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sphere {
@@ -58,6 +61,11 @@ pub struct ParticleStore {
     pub mass_scale: Vec<f64>,
     /// Stable identifier, never reused within a scene.
     pub id: Vec<u64>,
+    /// For a fragment, the id of the particle it came from (siblings share it);
+    /// [`NO_FAMILY`] for an original particle.
+    pub family: Vec<u64>,
+    /// Simulated time at which the particle was created (s); 0 for original particles.
+    pub birth: Vec<f64>,
     next_id: u64,
 }
 
@@ -94,13 +102,19 @@ impl ParticleStore {
         self.mass.push(mass);
         self.mass_scale.push(1.0);
         self.id.push(self.next_id);
+        self.family.push(NO_FAMILY);
+        self.birth.push(0.0);
         self.next_id += 1;
         self.len() - 1
     }
 
-    /// Removes each broken particle and appends its fragments (with their exact masses).
-    /// Returns the new ids of each breakage's fragments, in order.
-    pub fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
+    /// Removes each broken particle and appends its fragments (with their exact masses),
+    /// born at `time` (s). Returns the new ids of each breakage's fragments, in order.
+    pub fn apply_breakages(
+        &mut self,
+        breakages: &[crate::breakage::Breakage],
+        time: f64,
+    ) -> Vec<Vec<u64>> {
         let mut doomed: Vec<usize> = breakages.iter().map(|b| b.index).collect();
         doomed.sort_unstable_by(|a, b| b.cmp(a));
         doomed.dedup();
@@ -121,6 +135,8 @@ impl ParticleStore {
                             material: f.material,
                         };
                         let i = self.push_with_mass(sphere, f.mass);
+                        self.family[i] = b.id;
+                        self.birth[i] = time;
                         self.id[i]
                     })
                     .collect()
@@ -138,6 +154,8 @@ impl ParticleStore {
         self.mass.swap_remove(i);
         self.mass_scale.swap_remove(i);
         self.id.swap_remove(i);
+        self.family.swap_remove(i);
+        self.birth.swap_remove(i);
     }
 
     /// Reorders the particles so that new index k holds old particle `order[k]`.
@@ -154,6 +172,8 @@ impl ParticleStore {
         apply(&mut self.mass, order);
         apply(&mut self.mass_scale, order);
         apply(&mut self.id, order);
+        apply(&mut self.family, order);
+        apply(&mut self.birth, order);
     }
 
     /// Index of the particle with stable id `id`, if present (O(n)).

@@ -222,20 +222,73 @@ impl CrushingLayer {
         particles: &ParticleStore,
         contacts: &dyn ContactSource,
     ) -> Vec<Breakage> {
-        self.register(particles);
+        self.evaluate(
+            particles,
+            contacts,
+            |value, strength| value >= strength,
+            None,
+        )
+    }
+
+    /// Breaks the particles at `indices` now, whatever their strength, with fragments
+    /// aligned with their current principal stresses: for controlled experiments (the
+    /// pressure-spike measurement) and for applications that decide failure themselves.
+    pub fn force_breakages(
+        &mut self,
+        particles: &ParticleStore,
+        contacts: &dyn ContactSource,
+        indices: &[usize],
+    ) -> Vec<Breakage> {
+        self.evaluate(particles, contacts, |_, _| true, Some(indices))
+    }
+
+    /// The criterion value of every particle (Pa), for diagnostics and outputs.
+    pub fn criterion_values(
+        &mut self,
+        particles: &ParticleStore,
+        contacts: &dyn ContactSource,
+    ) -> Vec<f64> {
         particle_stresses(particles, contacts, &mut self.stress);
-        let max_force = if self.config.criterion.needs_contact_forces() {
+        let max_force = self.max_forces(particles, contacts);
+        (0..particles.len())
+            .map(|i| {
+                let principal = PrincipalStress::of(&self.stress[i]);
+                let f = max_force.get(i).copied().unwrap_or(0.0);
+                self.config
+                    .criterion
+                    .value(&principal, f, 2.0 * particles.radius[i])
+            })
+            .collect()
+    }
+
+    fn max_forces(&self, particles: &ParticleStore, contacts: &dyn ContactSource) -> Vec<f64> {
+        if self.config.criterion.needs_contact_forces() {
             largest_normal_force(particles.len(), contacts)
         } else {
             Vec::new()
-        };
+        }
+    }
+
+    fn evaluate(
+        &mut self,
+        particles: &ParticleStore,
+        contacts: &dyn ContactSource,
+        fails: impl Fn(f64, f64) -> bool,
+        only: Option<&[usize]>,
+    ) -> Vec<Breakage> {
+        self.register(particles);
+        particle_stresses(particles, contacts, &mut self.stress);
+        let max_force = self.max_forces(particles, contacts);
+        let candidates: Vec<usize> =
+            only.map_or_else(|| (0..particles.len()).collect(), <[usize]>::to_vec);
         let mut out = Vec::new();
-        for i in 0..particles.len() {
+        for i in candidates {
             let Some(g) = self.grain(particles.id[i]) else {
                 continue;
             };
             let d = 2.0 * particles.radius[i];
-            if !g.strength.is_finite() || self.stress[i] == Matrix::zeros() {
+            let forced = only.is_some();
+            if (!forced && !g.strength.is_finite()) || self.stress[i] == Matrix::zeros() {
                 continue;
             }
             let principal = PrincipalStress::of(&self.stress[i]);
@@ -244,7 +297,7 @@ impl CrushingLayer {
                 max_force.get(i).copied().unwrap_or(0.0),
                 d,
             );
-            if value >= g.strength {
+            if fails(value, g.strength) {
                 out.push(Breakage {
                     index: i,
                     id: particles.id[i],

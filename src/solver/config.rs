@@ -30,6 +30,11 @@ pub struct DemConfig {
     pub density_scaling: Option<f64>,
     /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
     pub skin_fraction: f64,
+    /// Fragment release time (s): the force between two fragments of the same parent
+    /// ramps from 0 to its full value over this time after the breakage, which spreads
+    /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
+    /// in the paper.
+    pub fragment_release_time: f64,
     /// Reorder particles along a Morton curve at each pair-list rebuild, so that
     /// neighbours sit close in memory (as LIGGGHTS' `atom_modify sort`). Indices then
     /// change between steps; stable identities are in `ParticleStore::id`. Default: on.
@@ -45,6 +50,7 @@ impl Default for DemConfig {
             time_step: TimeStep::default(),
             density_scaling: None,
             skin_fraction: 0.1,
+            fragment_release_time: 0.0,
             spatial_sort: true,
         }
     }
@@ -74,6 +80,11 @@ impl DemConfig {
     /// Enables density scaling to `target_dt` (s).
     pub fn with_density_scaling(mut self, target_dt: f64) -> Self {
         self.density_scaling = Some(target_dt);
+        self
+    }
+    /// Sets the fragment release time (s).
+    pub fn with_fragment_release_time(mut self, t: f64) -> Self {
+        self.fragment_release_time = t;
         self
     }
     /// Enables or disables spatial reordering of the particles.

@@ -186,6 +186,14 @@ impl DemSolver {
         &self.config
     }
 
+    /// Replaces the configuration mid-run (e.g. to change gravity after pouring). The
+    /// particles, walls and contact history are kept; the time step is recomputed.
+    pub fn set_config(&mut self, config: DemConfig) {
+        self.law = ContactLaw::new(&config.damping);
+        self.config = config;
+        self.dirty = true;
+    }
+
     /// Current time step (s); valid after the first step or [`Self::prepare`].
     pub fn dt(&self) -> f64 {
         self.dt
@@ -256,6 +264,21 @@ impl DemSolver {
                 return Err(format!(
                     "particle {} (id {}) has a non-finite state at t = {:.6e} s",
                     i, p.id[i], self.time
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The first particle whose centre has crossed a wall (it has left its container),
+    /// as a readable message.
+    pub fn check_contained(&self) -> Result<(), String> {
+        let p = &self.particles;
+        for (w, wall) in self.walls.iter().enumerate() {
+            if let Some(i) = (0..p.len()).find(|&i| wall.shape.is_crossed_by(&p.position[i])) {
+                return Err(format!(
+                    "particle {} (id {}, r = {:.3e} m) has crossed wall {w} at t = {:.6e} s",
+                    i, p.id[i], p.radius[i], self.time
                 ));
             }
         }
@@ -456,6 +479,8 @@ impl DemSolver {
             law: &self.law,
             dt: self.dt,
             friction: self.config.particle_friction,
+            time: self.time,
+            release: self.config.fragment_release_time,
         };
         let pairs = &self.list.pairs;
         zip_chunks(
@@ -509,6 +534,8 @@ impl DemSolver {
             law: &self.law,
             dt: self.dt,
             friction: self.config.particle_friction,
+            time: self.time,
+            release: self.config.fragment_release_time,
         };
         let history = &mut self.list.history;
         for (k, (&pair, state)) in self.list.pairs.iter().zip(&mut self.pair_state).enumerate() {
@@ -593,6 +620,9 @@ struct PairContext<'a> {
     law: &'a ContactLaw,
     dt: f64,
     friction: f64,
+    /// Current time (s) and the fragment release time (s), see [`DemConfig`].
+    time: f64,
+    release: f64,
 }
 
 impl PairContext<'_> {
@@ -638,11 +668,27 @@ impl PairContext<'_> {
             friction: self.friction,
         };
         let f = self.law.evaluate(&pair, overlap, &n, &v_rel, xi, self.dt);
+        let scale = self.sibling_scale(i, j);
         Some(PairState {
-            force: f.total,
-            moment: n.cross(&f.tangential),
+            force: f.total * scale,
+            moment: n.cross(&f.tangential) * scale,
             overlap,
         })
+    }
+
+    /// The factor on the force between two fragments of the same parent: it ramps
+    /// from 0 to 1 over the release time after their birth, so that their initial
+    /// overlap is released gradually instead of as a pressure spike. 1 otherwise.
+    #[inline]
+    fn sibling_scale(&self, i: usize, j: usize) -> f64 {
+        let p = self.p;
+        if self.release <= 0.0
+            || p.family[i] != p.family[j]
+            || p.family[i] == crate::particles::NO_FAMILY
+        {
+            return 1.0;
+        }
+        ((self.time - p.birth[i]) / self.release).clamp(0.0, 1.0)
     }
 }
 
@@ -748,7 +794,7 @@ impl crate::breakage::Crushable for DemSolver {
 
     fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
         self.dirty = true;
-        self.particles.apply_breakages(breakages)
+        self.particles.apply_breakages(breakages, self.time)
     }
 }
 

@@ -116,6 +116,31 @@ impl WallShape {
         }
     }
 
+    /// Whether a centre `x` has crossed the wall's surface to the side where particles
+    /// never are: behind a plane, behind the face of a platen, outside a cylinder.
+    pub fn is_crossed_by(&self, x: &Vector) -> bool {
+        match *self {
+            WallShape::Plane { point, normal } => (x - point).dot(&normal) < 0.0,
+            WallShape::Disk {
+                centre,
+                normal,
+                radius,
+            } => {
+                let rel = x - centre;
+                let h = rel.dot(&normal);
+                h < 0.0 && (rel - normal * h).norm() <= radius
+            }
+            WallShape::Cylinder {
+                axis_point,
+                axis,
+                radius,
+            } => {
+                let rel = x - axis_point;
+                (rel - axis * rel.dot(&axis)).norm() > radius
+            }
+        }
+    }
+
     /// Whether a sphere is entirely on the particles' side of the wall (gap ≥ −`tol`).
     /// Used to reject particles placed outside their container.
     pub fn contains(&self, x: &Vector, r: f64, tol: f64) -> bool {

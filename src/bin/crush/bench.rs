@@ -77,6 +77,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             figures.extend(in_pool(t, || compress_620(poured.clone(), t))?);
         }
     }
+    if wants("spike") {
+        eprintln!("spike: pouring and loading 620 grains to 5 MPa (untimed)…");
+        let loaded = load_620_to(pour_620()?, 5e6)?;
+        spike_table(&loaded)?;
+    }
     if wants("poly20k") {
         eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
@@ -297,6 +302,118 @@ fn platen_z(dem: &DemSolver, platen: usize) -> f64 {
         WallShape::Disk { centre, .. } => centre.z,
         _ => unreachable!("the platen is a disk"),
     }
+}
+
+/// Compresses a poured sample with the servo to `stress` (Pa) and freezes the platen.
+fn load_620_to(mut dem: DemSolver, stress: f64) -> Result<DemSolver> {
+    let platen = add_platen(&mut dem, 50e-6);
+    let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    for target in [0.1e6, stress] {
+        for _ in 0..150 {
+            let z0 = platen_z(&dem, platen);
+            for _ in 0..2000 {
+                servo(&mut dem, platen, target * area);
+                dem.step();
+            }
+            let sigma = dem.walls()[platen].force.z / area;
+            if (sigma / target - 1.0).abs() < 0.005 && (platen_z(&dem, platen) - z0).abs() < 2e-8 {
+                break;
+            }
+        }
+    }
+    dem.walls_mut()[platen].velocity = Vector::zeros();
+    Ok(dem)
+}
+
+/// The pressure spike of the paper's overlapping fragments: the ten most stressed grains
+/// of a sample at 5 MPa are broken at once, then the sample runs for the paper's 0.003 s
+/// with the platen held. Reports the peak platen stress, kinetic energy and the largest
+/// overlap between non-sibling particles, for each mechanism and fragment release time.
+fn spike_table(loaded: &DemSolver) -> Result<()> {
+    use rapier_crush::breakage::{BreakageConfig, Criterion, Crushable, CrushingLayer, Mechanism};
+    use rapier_crush::strength::StrengthModel;
+    let platen = loaded.walls().len() - 1;
+    let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    let sigma0 = loaded.walls()[platen].force.z / area;
+    println!("\npressure spike: 10 grains broken at once at σ = {:.2} MPa, then 3 ms with the platen held", sigma0 / 1e6);
+    println!(
+        "{:<10} {:>10} {:>12} {:>12} {:>14} {:>14} {:>10}",
+        "fragments",
+        "release s",
+        "peak σ/σ0",
+        "final σ/σ0",
+        "peak KE (J)",
+        "max δ/r (nb)",
+        "wall s"
+    );
+    // `None` is the control: the same 3 ms with nothing broken.
+    for mechanism in [
+        None,
+        Some(Mechanism::Split2),
+        Some(Mechanism::Trilateral3),
+        Some(Mechanism::Quadrilateral4),
+    ] {
+        let releases: &[f64] = if mechanism.is_some() {
+            &[0.0, 2e-5, 1e-4, 5e-4]
+        } else {
+            &[0.0]
+        };
+        for &release in releases {
+            let mut dem = loaded.clone();
+            dem.set_config(dem.config().with_fragment_release_time(release));
+            dem.prepare();
+            if let Some(mechanism) = mechanism {
+                let config = BreakageConfig {
+                    criterion: Criterion::OctahedralShear,
+                    mechanism,
+                    interval: 1.0,
+                };
+                let mut layer =
+                    CrushingLayer::new(StrengthModel::weibull(3.3, 37.5e6, 2e-3), config, 1);
+                let q = layer.criterion_values(dem.particles(), &dem);
+                let mut order: Vec<usize> = (0..q.len()).collect();
+                order.sort_by(|&a, &b| q[b].total_cmp(&q[a]));
+                let found = layer.force_breakages(dem.particles(), &dem, &order[..10]);
+                dem.apply_breakages(&found);
+            }
+            let start = Instant::now();
+            let t_end = dem.time() + 0.003;
+            let (mut peak_sigma, mut peak_ke, mut peak_overlap) = (0.0_f64, 0.0_f64, 0.0_f64);
+            while dem.time() < t_end {
+                dem.step();
+                if dem.steps() % 20 != 0 {
+                    continue;
+                }
+                peak_sigma = peak_sigma.max(dem.walls()[platen].force.z / area);
+                peak_ke = peak_ke.max(dem.particles().kinetic_energy());
+                let p = dem.particles();
+                rapier_crush::ContactSource::for_each_contact(&dem, &mut |c| {
+                    if let rapier_crush::Partner::Particle(j) = c.partner {
+                        let i = c.particle;
+                        if p.family[i] != p.family[j]
+                            || p.family[i] == rapier_crush::particles::NO_FAMILY
+                        {
+                            peak_overlap =
+                                peak_overlap.max(c.overlap / p.radius[i].min(p.radius[j]));
+                        }
+                    }
+                });
+            }
+            dem.check_finite().map_err(anyhow::Error::msg)?;
+            dem.check_contained().map_err(anyhow::Error::msg)?;
+            println!(
+                "{:<10} {:>10.1e} {:>12.3} {:>12.3} {:>14.3e} {:>14.4} {:>10.2}",
+                mechanism.map_or("none".to_string(), |m| m.count().to_string()),
+                release,
+                peak_sigma / sigma0,
+                dem.walls()[platen].force.z / area / sigma0,
+                peak_ke,
+                peak_overlap,
+                start.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Servo stages 0.1, 1, 5 and 10 MPa (2000-step chunks until |σ/σ_t − 1| < 0.5 % and the
