@@ -59,8 +59,19 @@ pub struct ImpactSummary {
     pub contacts: Vec<ContactEpisode>,
     /// Particles in input order.
     pub particles: Vec<ParticleOutcome>,
+    /// Walls in input order.
+    pub walls: Vec<WallOutcome>,
     /// Kinetic energy at the start and at the end (J).
     pub kinetic_energy: [f64; 2],
+}
+
+/// The force the particles exerted on one wall.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WallOutcome {
+    /// Total force at the end of the run (N).
+    pub final_force: [f64; 3],
+    /// Largest magnitude of the total force over the run (N).
+    pub max_force: f64,
 }
 
 struct Open {
@@ -86,8 +97,12 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
     let mut open: HashMap<(usize, Partner), Open> = HashMap::new();
     let mut stresses: Vec<Matrix> = Vec::new();
     let mut max_q = vec![0.0_f64; setup.spheres.len()];
+    let mut max_wall_force = vec![0.0_f64; setup.walls.len()];
     while dem.time() < setup.duration {
         dem.step();
+        for (m, w) in max_wall_force.iter_mut().zip(dem.walls()) {
+            *m = m.max(w.force.norm());
+        }
         if dem.steps() % FINITE_CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
         }
@@ -98,6 +113,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         }
     }
     dem.check_finite().map_err(SceneError::Unstable)?;
+    dem.check_contained().map_err(SceneError::Unstable)?;
     for o in open.values() {
         let e = &mut episodes[o.episode];
         e.duration = dem.time() - e.start_time;
@@ -112,6 +128,15 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
                 velocity: p.velocity[i].into(),
                 angular_velocity: p.angular_velocity[i].into(),
                 max_octahedral_shear: max_q[i],
+            })
+            .collect(),
+        walls: dem
+            .walls()
+            .iter()
+            .zip(max_wall_force)
+            .map(|(w, max_force)| WallOutcome {
+                final_force: w.force.into(),
+                max_force,
             })
             .collect(),
         kinetic_energy: [ke0, p.kinetic_energy()],

@@ -5,5 +5,5 @@ mod impact;
 mod single_particle;
 
 pub use error::SceneError;
-pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome};
+pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, WallOutcome};
 pub use single_particle::{run_single_particle, CrushTest, SingleParticleSummary};

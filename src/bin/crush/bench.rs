@@ -81,6 +81,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("spike: pouring and loading 620 grains to 5 MPa (untimed)…");
         let loaded = load_620_to(pour_620()?, 5e6)?;
         spike_table(&loaded)?;
+        pass_cost(&loaded)?;
     }
     if wants("poly20k") {
         eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
@@ -413,6 +414,53 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// What the crushing layer costs when nothing breaks: 20,000 steps of the loaded sample
+/// without a layer, then with a layer whose pass falls due every 0.003 s (the paper's
+/// interval), and the time of one pass on its own. Without a layer no stress is ever
+/// computed.
+fn pass_cost(loaded: &DemSolver) -> Result<()> {
+    use rapier_crush::breakage::{BreakageConfig, CrushingLayer};
+    use rapier_crush::strength::StrengthModel;
+    let steps = 20_000;
+    let mut plain = loaded.clone();
+    plain.prepare();
+    let start = Instant::now();
+    for _ in 0..steps {
+        plain.step();
+    }
+    let t_plain = start.elapsed().as_secs_f64();
+    let mut dem = loaded.clone();
+    dem.prepare();
+    // Strong grains: every pass tests all particles and breaks none.
+    let strength = StrengthModel::weibull(3.3, 1e12, 2e-3);
+    let mut layer = CrushingLayer::new(strength, BreakageConfig::default(), 1);
+    layer.restart_clock(dem.time());
+    let start = Instant::now();
+    let mut passes = 0;
+    for _ in 0..steps {
+        dem.step();
+        if layer.is_due(dem.time()) {
+            passes += 1;
+        }
+        layer.step(&mut dem);
+    }
+    let t_layer = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let repeats = 200;
+    for _ in 0..repeats {
+        let found = layer.find_breakages(dem.particles(), &dem);
+        assert!(found.is_empty());
+    }
+    let t_pass = start.elapsed().as_secs_f64() / repeats as f64;
+    println!(
+        "\nbreakage-pass cost, {} grains: {steps} steps {t_plain:.3} s without a layer, {t_layer:.3} s with one ({passes} passes at 0.003 s); one pass {:.1} µs = {:.2} steps",
+        dem.particles().len(),
+        t_pass * 1e6,
+        t_pass / (t_plain / steps as f64)
+    );
     Ok(())
 }
 
