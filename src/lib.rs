@@ -8,12 +8,17 @@
 //! * [`walls`]: planes, circular platens and cylinders with exact distances;
 //! * [`neighbor`]: hierarchical-grid Verlet lists that stay fast at 1000:1 size ratios;
 //! * [`stress`]: each particle's average stress tensor and octahedral shear stress;
+//! * [`strength`], [`breakage`]: Weibull strengths with size effects, failure criteria,
+//!   fragment mechanisms and the crushing layer that works on any solver;
+//! * [`analysis`]: compression indices, grading curves, fractal dimensions, contact
+//!   statistics;
 //! * [`contacts`]: the narrow interface through which stress and breakage see contacts;
 //! * [`scenario`], [`scene`], [`io`]: scenario files, the scenes built from them, and
 //!   their outputs.
 //!
 //! All quantities are SI (m, s, kg, N, Pa) in f64.
 
+pub mod analysis;
 pub mod breakage;
 pub mod contact_law;
 pub mod contacts;

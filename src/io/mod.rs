@@ -1,4 +1,10 @@
-//! Writing results: the run directory and its JSON files.
+//! Writing results: the run directory, JSON summaries, CSV tables and ParaView frames.
+
+mod table;
+mod vtk;
+
+pub use table::Table;
+pub use vtk::ParticleFrame;
 
 use crate::scene::SceneError;
 use serde::Serialize;

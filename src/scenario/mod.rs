@@ -4,6 +4,7 @@
 mod common;
 mod error;
 mod impact;
+mod oedometer;
 mod single_particle;
 
 pub use common::{
@@ -14,6 +15,7 @@ pub use error::ScenarioError;
 pub use impact::{
     check_overlaps, ImpactSetup, ImpactSpec, ParticleSpec, WallGeometrySpec, OVERLAP_TOLERANCE,
 };
+pub use oedometer::{BreakageSpec, Grading, LoadingSpec, OedometerGeometry, OedometerSetup, OedometerSpec, OutputSpec, SampleSpec};
 pub use single_particle::{SingleParticleSetup, SingleParticleSpec};
 
 use serde::Serialize;
@@ -26,10 +28,12 @@ pub enum Kind {
     Impact(ImpactSpec),
     /// Single-particle crushing tests between flat platens.
     SingleParticle(SingleParticleSpec),
+    /// One-dimensional compression of crushable grains.
+    Oedometer(Box<OedometerSpec>),
 }
 
 /// The `kind` names, as written in scenario files.
-pub const KINDS: [&str; 2] = ["impact", "single_particle"];
+pub const KINDS: [&str; 3] = ["impact", "single_particle", "oedometer"];
 
 /// A parsed scenario: the shared fields and the kind-specific ones.
 #[derive(Clone, Debug, PartialEq)]
@@ -95,6 +99,11 @@ impl Scenario {
                 let known = keys_of(&spec);
                 (Kind::SingleParticle(spec), known)
             }
+            "oedometer" => {
+                let spec: OedometerSpec = parse_part(&value)?;
+                let known = keys_of(&spec);
+                (Kind::Oedometer(Box::new(spec)), known)
+            }
             other => {
                 return Err(ScenarioError::invalid(
                     "kind",
@@ -136,6 +145,7 @@ impl Scenario {
         match &self.kind {
             Kind::Impact(spec) => spec.setup(&self.common).map(|_| ()),
             Kind::SingleParticle(spec) => spec.setup(&self.common).map(|_| ()),
+            Kind::Oedometer(spec) => spec.setup(&self.common).map(|_| ()),
         }
     }
 

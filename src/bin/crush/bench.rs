@@ -68,13 +68,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let wants = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
-    let mut figures = Vec::new();
+    let mut figures: Vec<Figure> = Vec::new();
+    print_header();
     let thread_counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
     if wants("oedo620") {
         eprintln!("oedo620: pouring 620 grains (untimed)…");
         let poured = pour_620()?;
         for &t in &thread_counts {
-            figures.extend(in_pool(t, || compress_620(poured.clone(), t))?);
+            for f in in_pool(t, || compress_620(poured.clone(), t))? {
+                print_figure(&f);
+                figures.push(f);
+            }
         }
     }
     if wants("spike") {
@@ -84,25 +88,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         pass_cost(&loaded)?;
     }
     if wants("poly20k") {
-        eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
+        eprintln!("poly20k: servo compaction of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
         for &t in &thread_counts {
-            figures.push(in_pool(t, || {
-                hold(
-                    pack.clone(),
-                    "poly20k",
-                    "hold at 1 MPa, platen fixed",
-                    args.steps,
-                    t,
-                )
-            })?);
+            let f = in_pool(t, || hold(pack.clone(), "poly20k", "hold at 1 MPa, platen fixed", args.steps, t))?;
+            print_figure(&f);
+            figures.push(f);
         }
     }
     if wants("peer20k") {
         if args.peer_packing.exists() {
             let pack = peer_20k(&args.peer_packing)?;
             for &t in &thread_counts {
-                figures.push(in_pool(t, || servo_window(pack.clone(), args.steps, t))?);
+                let f = in_pool(t, || servo_window(pack.clone(), args.steps, t))?;
+                print_figure(&f);
+                figures.push(f);
             }
         } else {
             eprintln!(
@@ -111,41 +111,25 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             );
         }
     }
-    println!(
-        "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9} {:>13} {:>10} {:>8} {:>8} {:>7}",
-        "case",
-        "phase",
-        "threads",
-        "N",
-        "steps",
-        "wall s",
-        "pstep/s",
-        "dt s",
-        "contacts",
-        "listed",
-        "builds"
-    );
-    for f in &figures {
-        println!(
-            "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9.2} {:>13.3e} {:>10.3e} {:>8} {:>8} {:>7}",
-            f.case,
-            f.phase,
-            f.threads,
-            f.particles,
-            f.steps,
-            f.wall_s,
-            f.particle_steps_per_s,
-            f.dt,
-            f.contacts,
-            f.candidates,
-            f.list_builds
-        );
-    }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&figures)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+fn print_header() {
+    println!(
+        "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9} {:>13} {:>10} {:>8} {:>8} {:>7}",
+        "case", "phase", "threads", "N", "steps", "wall s", "pstep/s", "dt s", "contacts", "listed", "builds"
+    );
+}
+
+fn print_figure(f: &Figure) {
+    println!(
+        "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9.2} {:>13.3e} {:>10.3e} {:>8} {:>8} {:>7}",
+        f.case, f.phase, f.threads, f.particles, f.steps, f.wall_s, f.particle_steps_per_s, f.dt, f.contacts, f.candidates, f.list_builds
+    );
 }
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
@@ -558,15 +542,17 @@ fn expand_poly20k() -> Result<DemSolver> {
     oedometer_walls(&mut dem);
     let platen = add_platen(&mut dem, 1e-6);
     let soft_target = 1e3 * area;
+    // Settled: within 2 % of the target at three checks in a row.
     let mut settled = false;
-    for _ in 0..400 {
-        let z0 = platen_z(&dem, platen);
+    let mut in_band = 0;
+    for _ in 0..600 {
         for _ in 0..500 {
             servo_at(&mut dem, platen, soft_target, 2.0);
             dem.step();
         }
         let f = dem.walls()[platen].force.z;
-        if (f / soft_target - 1.0).abs() < 0.01 && (platen_z(&dem, platen) - z0).abs() < 1e-7 {
+        in_band = if (f / soft_target - 1.0).abs() < 0.02 { in_band + 1 } else { 0 };
+        if in_band >= 3 {
             settled = true;
             break;
         }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::scenario::{Kind, Scenario};
-use rapier_crush::scene::{run_impact, run_single_particle};
+use rapier_crush::scene::{run_impact, run_oedometer, run_single_particle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -120,6 +120,20 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
                 None => eprintln!("single_particle: {} tests (too few for a Weibull fit)", summary.tests.len()),
             }
         }
+        Kind::Oedometer(spec) => {
+            let setup = spec.setup(&s.common)?;
+            let summary = run_oedometer(&setup, s.common.dem_config(), s.common.friction.wall, s.common.seed, dir, true)?;
+            let c = &summary.compression;
+            eprintln!(
+                "oedometer: e0 = {:.4}, yield {} MPa, Cc = {}, log–log slope = {}, mass error {:.1e}, {:.0} s wall",
+                summary.initial_voids_ratio,
+                c.yield_stress.map_or("-".into(), |y| format!("{:.1}", y / 1e6)),
+                c.compression_index.map_or("-".into(), |v| format!("{v:.3}")),
+                c.log_log_slope.map_or("-".into(), |v| format!("{v:.3}")),
+                summary.mass_error,
+                summary.wall_time[0] + summary.wall_time[1]
+            );
+        }
     }
     Ok(())
 }
@@ -128,6 +142,7 @@ fn kind_name(k: &Kind) -> &'static str {
     match k {
         Kind::Impact(_) => "impact",
         Kind::SingleParticle(_) => "single_particle",
+        Kind::Oedometer(_) => "oedometer",
     }
 }
 

@@ -1,0 +1,130 @@
+//! The compression line: voids ratio, yield stress, the compression index on e–log₁₀σ and
+//! the slope on log₁₀e–log₁₀σ over the post-yield linear range (paper eqs 22–25).
+
+use serde::Serialize;
+
+/// Voids ratio e = V_total / V_solid − 1 = A H / V_s − 1 for a cell of cross-section
+/// `area` (m²), sample height `height` (m) and solid volume `solid` (m³).
+pub fn voids_ratio(area: f64, height: f64, solid: f64) -> f64 {
+    area * height / solid - 1.0
+}
+
+/// A straight-line fit y = a + b x.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LineFit {
+    /// Intercept a.
+    pub intercept: f64,
+    /// Slope b.
+    pub slope: f64,
+    /// Coefficient of determination R².
+    pub r_squared: f64,
+    /// Points used.
+    pub points: usize,
+}
+
+/// Least-squares line through (x, y); `None` with fewer than two distinct x.
+pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
+    let n = x.len().min(y.len());
+    if n < 2 {
+        return None;
+    }
+    let (mx, my) = (x[..n].iter().sum::<f64>() / n as f64, y[..n].iter().sum::<f64>() / n as f64);
+    let sxx: f64 = x[..n].iter().map(|v| (v - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = x[..n].iter().zip(&y[..n]).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let syy: f64 = y[..n].iter().map(|v| (v - my).powi(2)).sum();
+    let slope = sxy / sxx;
+    let r_squared = if syy > 0.0 { sxy * sxy / (sxx * syy) } else { 1.0 };
+    Some(LineFit {
+        intercept: my - slope * mx,
+        slope,
+        r_squared,
+        points: n,
+    })
+}
+
+/// What the compression line says, over the post-yield linear range.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CompressionAnalysis {
+    /// Yield stress (Pa): the stress of maximum curvature of e against log₁₀σ.
+    pub yield_stress: Option<f64>,
+    /// Stresses (Pa) bounding the range used for the slopes.
+    pub fit_range: Option<[f64; 2]>,
+    /// Compression index C_c = −de/dlog₁₀σ over that range.
+    pub compression_index: Option<f64>,
+    /// R² of the e–log₁₀σ fit.
+    pub compression_index_r2: Option<f64>,
+    /// Slope C = −dlog₁₀e/dlog₁₀σ over that range (eq. 22).
+    pub log_log_slope: Option<f64>,
+    /// R² of the log e–log σ fit.
+    pub log_log_slope_r2: Option<f64>,
+}
+
+/// Analyses a loading curve given as increasing stresses (Pa) and voids ratios.
+///
+/// The yield stress is where the e–log₁₀σ curve bends most: the largest second
+/// difference of e over three neighbouring levels. The post-yield range runs from twice
+/// the yield stress to the last level (at least three levels; otherwise no slopes).
+pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
+    let n = stress.len().min(e.len());
+    let logs: Vec<f64> = stress[..n].iter().map(|s| s.log10()).collect();
+    let mut yield_stress = None;
+    let mut best = 0.0;
+    for k in 1..n.saturating_sub(1) {
+        let (h1, h2) = (logs[k] - logs[k - 1], logs[k + 1] - logs[k]);
+        if h1 <= 0.0 || h2 <= 0.0 {
+            continue;
+        }
+        // Curvature of e(log σ): a bend downwards is a negative second derivative.
+        let second = 2.0 * ((e[k + 1] - e[k]) / h2 - (e[k] - e[k - 1]) / h1) / (h1 + h2);
+        if -second > best {
+            best = -second;
+            yield_stress = Some(stress[k]);
+        }
+    }
+    let from = yield_stress.map_or(f64::INFINITY, |y| 2.0 * y);
+    let range: Vec<usize> = (0..n).filter(|&k| stress[k] >= from).collect();
+    let mut out = CompressionAnalysis {
+        yield_stress,
+        fit_range: None,
+        compression_index: None,
+        compression_index_r2: None,
+        log_log_slope: None,
+        log_log_slope_r2: None,
+    };
+    if range.len() >= 3 && range.iter().all(|&k| e[k] > 0.0) {
+        let x: Vec<f64> = range.iter().map(|&k| logs[k]).collect();
+        let ye: Vec<f64> = range.iter().map(|&k| e[k]).collect();
+        let yl: Vec<f64> = range.iter().map(|&k| e[k].log10()).collect();
+        if let (Some(a), Some(b)) = (fit_line(&x, &ye), fit_line(&x, &yl)) {
+            out.fit_range = Some([stress[range[0]], stress[*range.last().unwrap_or(&range[0])]]);
+            out.compression_index = Some(-a.slope);
+            out.compression_index_r2 = Some(a.r_squared);
+            out.log_log_slope = Some(-b.slope);
+            out.log_log_slope_r2 = Some(b.r_squared);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_a_bilinear_compression_line() {
+        // Elastic to 5 MPa, then e = e_y − 0.5 log10(σ/σ_y).
+        let stress: Vec<f64> = (1..=40).map(|k| k as f64 * 1e6).collect();
+        let e: Vec<f64> = stress
+            .iter()
+            .map(|&s| if s <= 5e6 { 0.82 - 0.01 * (s / 1e6).log10() } else { 0.82 - 0.01 * 5f64.log10() - 0.5 * (s / 5e6).log10() })
+            .collect();
+        let a = analyse_compression(&stress, &e);
+        assert_eq!(a.yield_stress, Some(5e6));
+        assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
+        assert!(a.log_log_slope.unwrap() > 0.0);
+        assert_eq!(a.fit_range.unwrap(), [10e6, 40e6]);
+    }
+}

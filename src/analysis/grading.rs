@@ -1,0 +1,124 @@
+//! Particle size distributions: percent passing by mass (grading curves), and the
+//! fractal dimension D of N(L > d) ∝ d^−D (paper eq. 9, Figs 18–22).
+
+use super::compression::fit_line;
+use serde::Serialize;
+
+/// Percent passing by mass at each sieve size (m): 100 × mass of particles with
+/// d ≤ size / total mass.
+pub fn percent_passing(diameters: &[f64], masses: &[f64], sieves: &[f64]) -> Vec<f64> {
+    let total: f64 = masses.iter().sum();
+    let mut order: Vec<usize> = (0..diameters.len()).collect();
+    order.sort_by(|&a, &b| diameters[a].total_cmp(&diameters[b]));
+    sieves
+        .iter()
+        .map(|&s| {
+            let m: f64 = order.iter().take_while(|&&i| diameters[i] <= s).map(|&i| masses[i]).sum();
+            100.0 * m / total
+        })
+        .collect()
+}
+
+/// Sieve sizes from `d_max` down by factors of 2^{1/4} to `d_max`/2¹² (m).
+pub fn standard_sieves(d_max: f64) -> Vec<f64> {
+    (0..=48).map(|k| d_max * 2f64.powf(-k as f64 / 4.0)).collect()
+}
+
+/// Particles grouped into size ranks: sizes within 1 % of each other form one rank.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SizeRank {
+    /// The rank's diameter (m).
+    pub diameter: f64,
+    /// Particles in the rank.
+    pub count: usize,
+}
+
+/// Groups diameters into ranks, largest first.
+pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
+    let mut d = diameters.to_vec();
+    d.sort_by(|a, b| b.total_cmp(a));
+    let mut ranks: Vec<SizeRank> = Vec::new();
+    for x in d {
+        match ranks.last_mut() {
+            Some(r) if x >= r.diameter * 0.99 => r.count += 1,
+            _ => ranks.push(SizeRank { diameter: x, count: 1 }),
+        }
+    }
+    ranks
+}
+
+/// A fractal-dimension fit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FractalFit {
+    /// D in N(L > d) ∝ d^−D.
+    pub dimension: f64,
+    /// R² of the log–log fit.
+    pub r_squared: f64,
+    /// Diameters (m) bounding the fitted range.
+    pub range: [f64; 2],
+    /// Points used.
+    pub points: usize,
+}
+
+/// Fits log N(L ≥ d) against log d over the evolved ranks: from the second-largest rank
+/// down to the last rank whose count still grows as size falls (the finer ranks have
+/// not evolved yet; the paper's Fig. 19 fits the same linear portion). `None` with
+/// fewer than three points.
+pub fn fractal_dimension(diameters: &[f64]) -> Option<FractalFit> {
+    let ranks = size_ranks(diameters);
+    if ranks.len() < 4 {
+        return None;
+    }
+    let mut end = 1;
+    while end + 1 < ranks.len() && ranks[end + 1].count >= ranks[end].count {
+        end += 1;
+    }
+    let mut cumulative = 0usize;
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for (k, r) in ranks.iter().enumerate() {
+        cumulative += r.count;
+        if (1..=end).contains(&k) {
+            x.push(r.diameter.log10());
+            y.push((cumulative as f64).log10());
+        }
+    }
+    let fit = fit_line(&x, &y).filter(|f| f.points >= 3)?;
+    Some(FractalFit {
+        dimension: -fit.slope,
+        r_squared: fit.r_squared,
+        range: [ranks[end].diameter, ranks[1].diameter],
+        points: fit.points,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exact_fractal_gives_its_dimension() {
+        // Hierarchical splitting into 2: sizes d_k = d0 2^{-k/3}, with N(L ≥ d_k) ∝ d_k^{-2.5}.
+        let mut d = Vec::new();
+        let mut previous = 0.0;
+        for k in 0..10 {
+            let dk = 2e-3 * 2f64.powf(-k as f64 / 3.0);
+            let n_cum = 10.0 * (dk / 2e-3).powf(-2.5);
+            let count = (n_cum - previous).round();
+            previous += count;
+            d.extend(std::iter::repeat_n(dk, count as usize));
+        }
+        let fit = fractal_dimension(&d).unwrap();
+        assert!((fit.dimension - 2.5).abs() < 0.05, "{fit:?}");
+    }
+
+    #[test]
+    fn passing_is_monotonic_and_complete() {
+        let d = [1e-3, 2e-3, 0.5e-3];
+        let m = [1.0, 8.0, 0.125];
+        let p = percent_passing(&d, &m, &[0.4e-3, 0.5e-3, 1e-3, 2e-3]);
+        assert_eq!(p[0], 0.0);
+        assert!((p[3] - 100.0).abs() < 1e-12);
+        assert!(p.windows(2).all(|w| w[0] <= w[1]));
+    }
+}

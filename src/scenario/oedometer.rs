@@ -1,0 +1,261 @@
+//! `kind: "oedometer"`: one-dimensional compression of crushable grains in a rigid
+//! cylinder by a stress-controlled top platen (the paper's main simulation).
+
+use super::common::{positive, Common};
+use super::error::ScenarioError;
+use crate::breakage::{BreakageConfig, Criterion, Mechanism};
+use crate::material::Material;
+use crate::strength::StrengthModel;
+use serde::{Deserialize, Serialize};
+
+/// The cell: a rigid cylinder with a fixed bottom and a moving top platen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OedometerGeometry {
+    /// Inner diameter (m); the paper's is 30 mm.
+    pub diameter: f64,
+    /// Height of the cell in which the sample is prepared (m); the paper's is 7.0 mm.
+    pub height: f64,
+}
+
+/// A size distribution by mass: log-normal with median `d50` and the spread that gives
+/// the coefficient of uniformity `cu` = d60/d10, truncated to [`d_min`, `d_max`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grading {
+    /// Smallest diameter (m).
+    pub d_min: f64,
+    /// Largest diameter (m).
+    pub d_max: f64,
+    /// Median diameter by mass (m).
+    pub d50: f64,
+    /// Coefficient of uniformity d60/d10 (> 1).
+    pub cu: f64,
+}
+
+/// The sample: `{ "count", "diameter" }` (monodisperse) or `{ "count", "grading" }`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleSpec {
+    /// Number of particles.
+    pub count: usize,
+    /// Diameter of a monodisperse sample (m).
+    #[serde(default)]
+    pub diameter: Option<f64>,
+    /// Grading of a polydisperse sample.
+    #[serde(default)]
+    pub grading: Option<Grading>,
+    /// Friction during radius expansion (default 0).
+    #[serde(default)]
+    pub preparation_friction: f64,
+    /// Voids ratio at which radius expansion ends (the paper's Table 1 gives 0.82); the
+    /// cell is shortened to give it. Default: expand to fill `oedometer.height`.
+    #[serde(default)]
+    pub initial_voids_ratio: Option<f64>,
+}
+
+/// `breakage`: when and how particles break.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BreakageSpec {
+    /// Failure criterion (default: octahedral shear stress).
+    #[serde(default)]
+    pub criterion: Criterion,
+    /// Fragments per breakage: 2, 3 or 4 (default 2).
+    #[serde(default = "default_fragments")]
+    pub fragments: u32,
+    /// Simulated time between breakage passes (s); the paper's 0.003 s by default.
+    #[serde(default = "default_interval")]
+    pub interval: f64,
+    /// Time over which the force between sibling fragments ramps up (s); 0 releases
+    /// the overlap at once, as in the paper.
+    #[serde(default)]
+    pub release_time: f64,
+}
+
+fn default_fragments() -> u32 {
+    2
+}
+fn default_interval() -> f64 {
+    0.003
+}
+
+/// `loading`: stress-controlled compression in increments.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingSpec {
+    /// Stress increment between recorded levels (Pa); the paper's is 1 MPa.
+    pub increment: f64,
+    /// Last level (Pa).
+    pub max_stress: f64,
+    /// Cap on the platen speed (m/s); the paper's is 0.1 m/s.
+    #[serde(default = "default_speed")]
+    pub max_platen_speed: f64,
+    /// Whether to unload in the same increments after `max_stress`.
+    #[serde(default)]
+    pub unload: bool,
+    /// A level is reached when |σ/σ_target − 1| is below this (default 0.005).
+    #[serde(default = "default_stress_tolerance")]
+    pub stress_tolerance: f64,
+}
+
+fn default_speed() -> f64 {
+    0.1
+}
+fn default_stress_tolerance() -> f64 {
+    0.005
+}
+
+/// `output`: what to write besides the contract's files.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Vertical stresses (Pa) at which to write ParaView particle files; the first and
+    /// last levels are always written.
+    #[serde(default)]
+    pub vtk_stresses: Vec<f64>,
+}
+
+/// The fields specific to an oedometer scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OedometerSpec {
+    /// The cell.
+    pub oedometer: OedometerGeometry,
+    /// The sample.
+    pub sample: SampleSpec,
+    /// The particles' material (default: the only one defined).
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Strength model.
+    pub strength: StrengthModel,
+    /// Breakage settings.
+    pub breakage: BreakageSpec,
+    /// Loading programme.
+    pub loading: LoadingSpec,
+    /// Extra outputs.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// A validated oedometer scenario.
+#[derive(Clone, Debug)]
+pub struct OedometerSetup {
+    /// Material table.
+    pub materials: Vec<Material>,
+    /// Index of the particles' material.
+    pub material: usize,
+    /// The cell.
+    pub geometry: OedometerGeometry,
+    /// The sample.
+    pub sample: SampleSpec,
+    /// Strength model.
+    pub strength: StrengthModel,
+    /// Breakage pass settings.
+    pub breakage: BreakageConfig,
+    /// Sibling release time (s).
+    pub release_time: f64,
+    /// Loading programme.
+    pub loading: LoadingSpec,
+    /// Extra outputs.
+    pub output: OutputSpec,
+}
+
+impl OedometerSpec {
+    /// Validates against `common` and resolves names.
+    pub fn setup(&self, common: &Common) -> Result<OedometerSetup, ScenarioError> {
+        let g = &self.oedometer;
+        positive("oedometer.diameter", g.diameter)?;
+        positive("oedometer.height", g.height)?;
+        let s = &self.sample;
+        if s.count == 0 {
+            return Err(ScenarioError::invalid("sample.count", "at least one particle is required"));
+        }
+        let largest = match (s.diameter, s.grading) {
+            (Some(d), None) => {
+                positive("sample.diameter", d)?;
+                d
+            }
+            (None, Some(gr)) => {
+                positive("sample.grading.d_min", gr.d_min)?;
+                positive("sample.grading.d_max", gr.d_max)?;
+                positive("sample.grading.d50", gr.d50)?;
+                if !(gr.d_min < gr.d50 && gr.d50 < gr.d_max) {
+                    return Err(ScenarioError::invalid("sample.grading", "needs d_min < d50 < d_max"));
+                }
+                if !(gr.cu.is_finite() && gr.cu > 1.0) {
+                    return Err(ScenarioError::invalid("sample.grading.cu", format!("must be > 1, got {}", gr.cu)));
+                }
+                gr.d_max
+            }
+            _ => {
+                return Err(ScenarioError::invalid(
+                    "sample",
+                    "give either \"diameter\" (monodisperse) or \"grading\", not both",
+                ))
+            }
+        };
+        if !(s.preparation_friction.is_finite() && s.preparation_friction >= 0.0) {
+            return Err(ScenarioError::invalid("sample.preparation_friction", "must be a finite number ≥ 0"));
+        }
+        if let Some(e) = s.initial_voids_ratio {
+            positive("sample.initial_voids_ratio", e)?;
+        }
+        if largest >= g.diameter || largest >= g.height {
+            return Err(ScenarioError::invalid(
+                "sample",
+                format!("particles of {largest} m do not fit in the {} × {} m cell", g.diameter, g.height),
+            ));
+        }
+        let solid = s.count as f64 * std::f64::consts::PI / 6.0 * largest.powi(3);
+        let cell = std::f64::consts::PI * 0.25 * g.diameter * g.diameter * g.height;
+        if s.grading.is_none() && solid > 0.6 * cell {
+            return Err(ScenarioError::invalid(
+                "sample.count",
+                format!("{} particles fill {:.0} % of the cell; more than 60 % cannot be packed", s.count, 100.0 * solid / cell),
+            ));
+        }
+        self.strength
+            .check()
+            .map_err(|(f, why)| ScenarioError::invalid(format!("strength.{f}"), why))?;
+        let b = &self.breakage;
+        let mechanism = Mechanism::from_count(b.fragments)
+            .ok_or_else(|| ScenarioError::invalid("breakage.fragments", format!("must be 2, 3 or 4, got {}", b.fragments)))?;
+        positive("breakage.interval", b.interval)?;
+        if !(b.release_time.is_finite() && b.release_time >= 0.0) {
+            return Err(ScenarioError::invalid("breakage.release_time", "must be a finite number ≥ 0"));
+        }
+        let l = &self.loading;
+        positive("loading.increment", l.increment)?;
+        positive("loading.max_stress", l.max_stress)?;
+        positive("loading.max_platen_speed", l.max_platen_speed)?;
+        positive("loading.stress_tolerance", l.stress_tolerance)?;
+        if l.max_stress < l.increment {
+            return Err(ScenarioError::invalid("loading.max_stress", "must be at least one increment"));
+        }
+        let material = match &self.material {
+            Some(name) => common.material_index(name, "material")?,
+            None if common.materials.len() == 1 => 0,
+            None => {
+                return Err(ScenarioError::invalid(
+                    "material",
+                    "several materials are defined: name the particles' material",
+                ))
+            }
+        };
+        Ok(OedometerSetup {
+            materials: common.material_table().0,
+            material,
+            geometry: *g,
+            sample: *s,
+            strength: self.strength,
+            breakage: BreakageConfig {
+                criterion: b.criterion,
+                mechanism,
+                interval: b.interval,
+            },
+            release_time: b.release_time,
+            loading: *l,
+            output: self.output.clone(),
+        })
+    }
+}

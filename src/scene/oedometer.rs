@@ -1,0 +1,253 @@
+//! The oedometer scene: a prepared sample loaded by the stress-controlled platen in
+//! increments; at each level the sample is cycled until no particle breaks and the
+//! stress is held, then (σ, e), the grading and the contact statistics are recorded.
+
+use super::error::SceneError;
+use super::platen::PlatenServo;
+use super::preparation::{platen_height, prepare_oedometer};
+use crate::analysis::{analyse_compression, contact_statistics, fractal_dimension, percent_passing, standard_sieves, voids_ratio, CompressionAnalysis, FractalFit, RankContacts};
+use crate::breakage::CrushingLayer;
+use crate::io::{Table, ParticleFrame};
+use crate::scenario::OedometerSetup;
+use crate::solver::{DemConfig, DemSolver};
+use rand::SeedableRng;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// Seating stress of the platen after preparation, as a fraction of the first increment.
+const SEATING_FRACTION: f64 = 0.01;
+/// A level that has not settled after this many breakage intervals is recorded anyway,
+/// flagged as not converged.
+const MAX_PASSES_PER_LEVEL: u32 = 400;
+/// Steps between checks of finiteness and containment.
+const CHECK_INTERVAL: u64 = 2000;
+
+/// One recorded stress level.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stage {
+    /// Target vertical stress (Pa).
+    pub target_stress: f64,
+    /// Measured vertical stress on the platen (Pa).
+    pub vertical_stress: f64,
+    /// Voids ratio from the platen height and the solid volume.
+    pub voids_ratio: f64,
+    /// Particle count.
+    pub particles: usize,
+    /// Breakages so far.
+    pub breakages: usize,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps so far.
+    pub steps: u64,
+    /// Time step (s).
+    pub time_step: f64,
+    /// Whether the level settled (stress held, no breakage in the last pass).
+    pub converged: bool,
+    /// Wall-clock time since the start of loading (s).
+    pub wall_time: f64,
+    /// Fractal dimension of the grading (eq. 9), once it can be fitted.
+    pub fractal: Option<FractalFit>,
+    /// Fraction of particle contacts between same-sized particles (Fig. 21).
+    pub same_size_fraction: f64,
+    /// Contacts per size rank.
+    pub ranks: Vec<RankContacts>,
+}
+
+/// Everything an oedometer run produces (`summary.json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OedometerSummary {
+    /// Voids ratio after preparation, at the seating stress.
+    pub initial_voids_ratio: f64,
+    /// Seating stress (Pa).
+    pub seating_stress: f64,
+    /// Yield stress, compression index and log–log slope over the post-yield range.
+    pub compression: CompressionAnalysis,
+    /// The recorded levels (loading, then unloading).
+    pub stages: Vec<Stage>,
+    /// |m_end / m_start − 1|.
+    pub mass_error: f64,
+    /// Initial particle count.
+    pub initial_particles: usize,
+    /// Wall-clock time of preparation and of loading (s).
+    pub wall_time: [f64; 2],
+    /// Whether the run reached its last level.
+    pub complete: bool,
+}
+
+/// The stress targets: increments up to `max`, then back down if `unload`.
+fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
+    let n = (max / increment + 1e-9).floor() as usize;
+    let mut t: Vec<f64> = (1..=n).map(|k| k as f64 * increment).collect();
+    if unload {
+        t.extend((1..n).rev().map(|k| k as f64 * increment));
+    }
+    t
+}
+
+/// Runs the oedometer, writing `compression.csv`, `psd.csv` and `summary.json` (rewritten
+/// after every level, so an interrupted run keeps what it has) and ParaView frames into
+/// `dir`. `progress` prints a line per level to standard error.
+pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f64, seed: u64, dir: &Path, progress: bool) -> Result<OedometerSummary, SceneError> {
+    let started = Instant::now();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let loading = setup.loading;
+    let seating = SEATING_FRACTION * loading.increment;
+    let config = config.with_fragment_release_time(setup.release_time);
+    let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
+    let (mut dem, platen, area) = (prepared.dem, prepared.platen, prepared.area);
+    let prep_time = started.elapsed().as_secs_f64();
+    let solid = dem.particles().solid_volume();
+    let mass0 = dem.particles().total_mass();
+    let initial_particles = dem.particles().len();
+    let e0 = voids_ratio(area, platen_height(&dem, platen), solid);
+    if progress {
+        eprintln!("prepared {initial_particles} particles in {prep_time:.1} s: e0 = {e0:.4} at {:.3} MPa", seating / 1e6);
+    }
+    let mut layer = CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
+    layer.register(dem.particles());
+    layer.restart_clock(dem.time());
+    let mut servo = PlatenServo::new(loading.max_platen_speed, 0.2 * loading.increment);
+    let sieves = standard_sieves(setup.sample.diameter.or(setup.sample.grading.map(|g| g.d_max)).unwrap_or(2e-3));
+    let mut compression = Table::create(&dir.join("compression.csv"), &["vertical_stress", "voids_ratio", "particles", "target_stress", "breakages", "time", "steps", "time_step", "converged", "fractal_dimension", "same_size_fraction", "wall_time"])?;
+    let mut psd = Table::create(&dir.join("psd.csv"), &["vertical_stress", "size", "percent_passing"])?;
+    let mut summary = OedometerSummary {
+        initial_voids_ratio: e0,
+        seating_stress: seating,
+        compression: analyse_compression(&[], &[]),
+        stages: Vec::new(),
+        mass_error: 0.0,
+        initial_particles,
+        wall_time: [prep_time, 0.0],
+        complete: false,
+    };
+    let loading_start = Instant::now();
+    let all_targets = targets(loading.increment, loading.max_stress, loading.unload);
+    let last = all_targets.len();
+    for (level, &target) in all_targets.iter().enumerate() {
+        let converged = hold_level(&mut dem, &mut layer, &mut servo, platen, area, target, loading.stress_tolerance)?;
+        let stage = record_stage(&dem, &layer, platen, area, solid, target, converged, loading_start.elapsed().as_secs_f64());
+        compression.row(&[
+            stage.vertical_stress,
+            stage.voids_ratio,
+            stage.particles as f64,
+            stage.target_stress,
+            stage.breakages as f64,
+            stage.time,
+            stage.steps as f64,
+            stage.time_step,
+            if converged { 1.0 } else { 0.0 },
+            stage.fractal.as_ref().map_or(f64::NAN, |f| f.dimension),
+            stage.same_size_fraction,
+            stage.wall_time,
+        ])?;
+        let p = dem.particles();
+        let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+        for (size, pass) in sieves.iter().zip(percent_passing(&diameters, &p.mass, &sieves)) {
+            psd.row(&[stage.vertical_stress, *size, pass])?;
+        }
+        if level == 0 || level + 1 == last || setup.output.vtk_stresses.iter().any(|s| (s / target - 1.0).abs() < 1e-6) {
+            write_frame(&dem, &mut layer, dir, target)?;
+        }
+        if progress {
+            let elapsed = loading_start.elapsed().as_secs_f64();
+            eprintln!(
+                "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  {}  elapsed {:.0} s, ~{:.0} s left at the mean rate",
+                stage.vertical_stress / 1e6,
+                stage.voids_ratio,
+                stage.particles,
+                stage.breakages,
+                stage.time_step,
+                if converged { "settled" } else { "NOT settled" },
+                elapsed,
+                elapsed / (level + 1) as f64 * (last - level - 1) as f64
+            );
+        }
+        summary.stages.push(stage);
+        summary.mass_error = (dem.particles().total_mass() / mass0 - 1.0).abs();
+        summary.wall_time[1] = loading_start.elapsed().as_secs_f64();
+        summary.complete = level + 1 == last;
+        summary.compression = loading_analysis(&summary.stages);
+        crate::io::write_json(&dir.join("summary.json"), &summary)?;
+    }
+    Ok(summary)
+}
+
+/// The compression analysis of the loading branch.
+fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
+    let mut s = Vec::new();
+    let mut e = Vec::new();
+    for st in stages {
+        if s.last().is_some_and(|&last| st.target_stress <= last) {
+            break;
+        }
+        s.push(st.target_stress);
+        e.push(st.voids_ratio);
+    }
+    analyse_compression(&s, &e)
+}
+
+/// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
+/// while the stress is within tolerance and the platen is at rest. Returns whether it
+/// settled within [`MAX_PASSES_PER_LEVEL`] passes.
+fn hold_level(dem: &mut DemSolver, layer: &mut CrushingLayer, servo: &mut PlatenServo, platen: usize, area: f64, target: f64, tolerance: f64) -> Result<bool, SceneError> {
+    let mut passes = 0;
+    loop {
+        let stress = dem.walls()[platen].force.z / area;
+        servo.update(dem, platen, stress, target);
+        dem.step();
+        if dem.steps() % CHECK_INTERVAL == 0 {
+            dem.check_finite().map_err(SceneError::Unstable)?;
+            dem.check_contained().map_err(SceneError::Unstable)?;
+        }
+        if !layer.is_due(dem.time()) {
+            continue;
+        }
+        let broke = layer.step(dem);
+        passes += 1;
+        let stress = dem.walls()[platen].force.z / area;
+        let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
+        if broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance {
+            return Ok(true);
+        }
+        if passes >= MAX_PASSES_PER_LEVEL {
+            return Ok(false);
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record_stage(dem: &DemSolver, layer: &CrushingLayer, platen: usize, area: f64, solid: f64, target: f64, converged: bool, wall_time: f64) -> Stage {
+    let p = dem.particles();
+    let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+    let stats = contact_statistics(p, dem);
+    Stage {
+        target_stress: target,
+        vertical_stress: dem.walls()[platen].force.z / area,
+        voids_ratio: voids_ratio(area, platen_height(dem, platen), solid),
+        particles: p.len(),
+        breakages: layer.events().len(),
+        time: dem.time(),
+        steps: dem.steps(),
+        time_step: dem.dt(),
+        converged,
+        wall_time,
+        fractal: fractal_dimension(&diameters),
+        same_size_fraction: stats.same_size_fraction,
+        ranks: stats.ranks,
+    }
+}
+
+/// Writes a ParaView frame of the particles with radius, generation, q and strength.
+fn write_frame(dem: &DemSolver, layer: &mut CrushingLayer, dir: &Path, target: f64) -> Result<(), SceneError> {
+    let p = dem.particles();
+    let q = layer.criterion_values(p, dem);
+    let frame = ParticleFrame {
+        position: &p.position,
+        radius: &p.radius,
+        generation: p.id.iter().map(|&id| layer.generation_of(id).unwrap_or(0) as f64).collect(),
+        q,
+        strength: p.id.iter().map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY)).collect(),
+    };
+    frame.write_vtk(&dir.join(format!("particles_{:07.2}MPa.vtk", target / 1e6)))
+}

@@ -1,0 +1,185 @@
+//! Sample preparation for the oedometer: particle sizes from the sample specification,
+//! random insertion at a low solid fraction, radius expansion to full size (Itasca 2005),
+//! and seating of the top platen at a small stress, giving a dense random packing with
+//! no locked-in forces.
+
+use super::error::SceneError;
+use crate::contact_law::Damping;
+use crate::math::Vector;
+use crate::packing::{insert_random, CylinderRegion};
+use crate::particles::Sphere;
+use crate::scenario::{OedometerSetup, SampleSpec};
+use crate::solver::{DemConfig, DemSolver};
+use crate::walls::{Wall, WallShape};
+use rand::Rng;
+use rand_distr::{Distribution as _, Normal};
+
+/// Solid fraction at insertion, low enough for random sequential addition to succeed.
+const INSERTION_SOLID_FRACTION: f64 = 0.25;
+/// Relative radius growth per growth step.
+const GROWTH_PER_STEP: f64 = 5e-5;
+
+/// The particle diameters of a sample (m), deterministic for a given `rng` state.
+///
+/// A graded sample is log-normal by mass with median d50 and σ_ln = ln(cu)/1.5349
+/// (d60/d10 = exp((z₆₀ − z₁₀) σ) with z the normal quantiles), truncated to
+/// [d_min, d_max]; by number that is a log-normal with median d50·exp(−3σ²)
+/// (Hatch–Choate), which is what is sampled.
+pub fn sample_diameters<R: Rng>(spec: &SampleSpec, rng: &mut R) -> Vec<f64> {
+    match (spec.diameter, spec.grading) {
+        (Some(d), _) => vec![d; spec.count],
+        (None, Some(g)) => {
+            let sigma = g.cu.ln() / (0.253_347 + 1.281_552);
+            let mu = g.d50.ln() - 3.0 * sigma * sigma;
+            let normal = Normal::new(mu, sigma).unwrap_or_else(|_| Normal::new(mu, 1e-9).expect("finite"));
+            let mut out = Vec::with_capacity(spec.count);
+            while out.len() < spec.count {
+                let d = normal.sample(rng).exp();
+                if (g.d_min..=g.d_max).contains(&d) {
+                    out.push(d);
+                }
+            }
+            out
+        }
+        (None, None) => Vec::new(),
+    }
+}
+
+/// A prepared oedometer: the solver with cylinder (wall 0), bottom (wall 1) and top
+/// platen (wall 2), and the seating stress reached.
+pub struct PreparedSample {
+    /// The solver, configured for loading.
+    pub dem: DemSolver,
+    /// Index of the top platen.
+    pub platen: usize,
+    /// Cross-section of the cell (m²).
+    pub area: f64,
+}
+
+/// The top platen's height above the bottom (m).
+pub fn platen_height(dem: &DemSolver, platen: usize) -> f64 {
+    dem.walls()[platen].shape.origin().z
+}
+
+/// Builds and prepares the sample. `config` is the loading configuration (friction,
+/// damping, time step). Radius expansion runs frictionless (or at the sample's
+/// preparation friction) with local damping 0.7 in the closed cell; the platen is then
+/// seated at `seating_stress` (Pa) with the loading friction.
+pub fn prepare_oedometer<R: Rng>(setup: &OedometerSetup, config: DemConfig, wall_friction: f64, seating_stress: f64, rng: &mut R) -> Result<PreparedSample, SceneError> {
+    let g = setup.geometry;
+    let radius = 0.5 * g.diameter;
+    let area = std::f64::consts::PI * radius * radius;
+    let diameters = sample_diameters(&setup.sample, rng);
+    let solid: f64 = diameters.iter().map(|d| std::f64::consts::PI / 6.0 * d.powi(3)).sum();
+    // Radius expansion fills a cell whose height gives the requested initial voids ratio.
+    let height = setup
+        .sample
+        .initial_voids_ratio
+        .map_or(g.height, |e| (solid * (1.0 + e) / area).min(g.height));
+    let full_fraction = solid / (area * height);
+    let start_scale = (INSERTION_SOLID_FRACTION / full_fraction).cbrt().min(1.0);
+    let small: Vec<f64> = diameters.iter().map(|d| 0.5 * d * start_scale).collect();
+    let region = CylinderRegion {
+        radius,
+        z_min: 0.0,
+        z_max: height,
+    };
+    let centres = insert_random(&small, &region, rng).map_err(|e| SceneError::Unstable(format!("sample insertion: {e}")))?;
+    let prep_config = DemConfig {
+        particle_friction: setup.sample.preparation_friction,
+        damping: Damping::Local { alpha: 0.7 },
+        gravity: Vector::zeros(),
+        ..config
+    };
+    let mut dem = DemSolver::new(setup.materials.clone(), prep_config);
+    for (&x, &r) in centres.iter().zip(&small) {
+        dem.add_particle(Sphere::at_rest(x, r, setup.material));
+    }
+    dem.add_wall(Wall::new(WallShape::Cylinder {
+        axis_point: Vector::zeros(),
+        axis: Vector::z(),
+        radius,
+    }));
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
+    let platen = dem.add_wall(Wall::new(WallShape::Disk {
+        centre: Vector::new(0.0, 0.0, height),
+        normal: -Vector::z(),
+        radius,
+    }));
+    expand_radii(&mut dem, start_scale)?;
+    // Seat with the loading friction: a frictionless packing would creep under the
+    // platen towards random close packing, far denser than the paper's e0 = 0.82.
+    dem.set_config(config);
+    for w in dem.walls_mut() {
+        w.friction = wall_friction;
+    }
+    seat_platen(&mut dem, platen, area, seating_stress)?;
+    settle(&mut dem)?;
+    Ok(PreparedSample { dem, platen, area })
+}
+
+/// Grows every radius from `start_scale` of its final value to full size, alternating
+/// growth and relaxation so that the packing rearranges instead of jamming dynamically.
+fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneError> {
+    let mut scale = start_scale;
+    while scale < 1.0 {
+        for _ in 0..200 {
+            let f = (1.0 + GROWTH_PER_STEP).min(1.0 / scale);
+            dem.scale_radii(f);
+            scale *= f;
+            dem.step();
+            if scale >= 1.0 {
+                break;
+            }
+        }
+        for _ in 0..300 {
+            dem.step();
+        }
+        dem.check_finite().map_err(SceneError::Unstable)?;
+    }
+    // Remove the round-off of the repeated products: radii exactly as specified.
+    let s = 1.0 / scale;
+    if (s - 1.0).abs() > 0.0 {
+        dem.scale_radii(s);
+    }
+    Ok(())
+}
+
+/// Lowers the top platen until it carries `stress` (Pa) at rest.
+fn seat_platen(dem: &mut DemSolver, platen: usize, area: f64, stress: f64) -> Result<(), SceneError> {
+    let target = stress * area;
+    let v_max = 0.05;
+    for _ in 0..2000 {
+        let h0 = platen_height(dem, platen);
+        for _ in 0..500 {
+            let f = dem.walls()[platen].force.z;
+            let v = v_max * ((target - f) / target).clamp(-1.0, 1.0);
+            dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -v);
+            dem.step();
+        }
+        let f = dem.walls()[platen].force.z;
+        if (f / target - 1.0).abs() < 0.02 && (platen_height(dem, platen) - h0).abs() < 1e-9 {
+            dem.walls_mut()[platen].velocity = Vector::zeros();
+            return Ok(());
+        }
+    }
+    Err(SceneError::Unstable(format!("the platen did not seat at {stress:.3e} Pa during preparation")))
+}
+
+/// Runs until the kinetic energy is negligible.
+fn settle(dem: &mut DemSolver) -> Result<(), SceneError> {
+    for _ in 0..200 {
+        for _ in 0..500 {
+            dem.step();
+        }
+        let p = dem.particles();
+        let mean_speed2 = 2.0 * p.kinetic_energy() / p.total_mass();
+        if mean_speed2 < 1e-8 {
+            break;
+        }
+    }
+    dem.check_finite().map_err(SceneError::Unstable)
+}
