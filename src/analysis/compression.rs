@@ -28,15 +28,26 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
     if n < 2 {
         return None;
     }
-    let (mx, my) = (x[..n].iter().sum::<f64>() / n as f64, y[..n].iter().sum::<f64>() / n as f64);
+    let (mx, my) = (
+        x[..n].iter().sum::<f64>() / n as f64,
+        y[..n].iter().sum::<f64>() / n as f64,
+    );
     let sxx: f64 = x[..n].iter().map(|v| (v - mx).powi(2)).sum();
     if sxx <= 0.0 {
         return None;
     }
-    let sxy: f64 = x[..n].iter().zip(&y[..n]).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxy: f64 = x[..n]
+        .iter()
+        .zip(&y[..n])
+        .map(|(a, b)| (a - mx) * (b - my))
+        .sum();
     let syy: f64 = y[..n].iter().map(|v| (v - my).powi(2)).sum();
     let slope = sxy / sxx;
-    let r_squared = if syy > 0.0 { sxy * sxy / (sxx * syy) } else { 1.0 };
+    let r_squared = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
     Some(LineFit {
         intercept: my - slope * mx,
         slope,
@@ -119,7 +130,13 @@ mod tests {
         let stress: Vec<f64> = (1..=40).map(|k| k as f64 * 1e6).collect();
         let e: Vec<f64> = stress
             .iter()
-            .map(|&s| if s <= 5e6 { 0.82 - 0.01 * (s / 1e6).log10() } else { 0.82 - 0.01 * 5f64.log10() - 0.5 * (s / 5e6).log10() })
+            .map(|&s| {
+                if s <= 5e6 {
+                    0.82 - 0.01 * (s / 1e6).log10()
+                } else {
+                    0.82 - 0.01 * 5f64.log10() - 0.5 * (s / 5e6).log10()
+                }
+            })
             .collect();
         let a = analyse_compression(&stress, &e);
         assert_eq!(a.yield_stress, Some(5e6));

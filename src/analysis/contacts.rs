@@ -38,14 +38,19 @@ fn same_size(a: f64, b: f64) -> bool {
 }
 
 /// Computes the statistics from the current contacts.
-pub fn contact_statistics(particles: &ParticleStore, contacts: &dyn ContactSource) -> ContactStatistics {
+pub fn contact_statistics(
+    particles: &ParticleStore,
+    contacts: &dyn ContactSource,
+) -> ContactStatistics {
     let n = particles.len();
     let mut total = vec![0usize; n];
     let mut equal_or_larger = vec![0usize; n];
     let (mut count, mut same) = (0usize, 0usize);
     let r = &particles.radius;
     contacts.for_each_contact(&mut |c| {
-        let Partner::Particle(j) = c.partner else { return };
+        let Partner::Particle(j) = c.partner else {
+            return;
+        };
         let i = c.particle;
         count += 1;
         total[i] += 1;
@@ -71,13 +76,18 @@ pub fn contact_statistics(particles: &ParticleStore, contacts: &dyn ContactSourc
                 diameter: 2.0 * r[first],
                 particles: members.len(),
                 mean_contacts: members.iter().map(|&i| total[i]).sum::<usize>() as f64 / k,
-                mean_equal_or_larger: members.iter().map(|&i| equal_or_larger[i]).sum::<usize>() as f64 / k,
+                mean_equal_or_larger: members.iter().map(|&i| equal_or_larger[i]).sum::<usize>()
+                    as f64
+                    / k,
             });
         }
         members.clear();
     };
     for i in order {
-        if members.first().is_some_and(|&f| !(r[i] >= r[f] * (1.0 - SAME_SIZE))) {
+        if members
+            .first()
+            .is_some_and(|&f| !(r[i] >= r[f] * (1.0 - SAME_SIZE)))
+        {
             flush(&mut members, &mut ranks);
         }
         members.push(i);
@@ -85,7 +95,11 @@ pub fn contact_statistics(particles: &ParticleStore, contacts: &dyn ContactSourc
     flush(&mut members, &mut ranks);
     ContactStatistics {
         contacts: count,
-        same_size_fraction: if count > 0 { same as f64 / count as f64 } else { 0.0 },
+        same_size_fraction: if count > 0 {
+            same as f64 / count as f64
+        } else {
+            0.0
+        },
         ranks,
     }
 }

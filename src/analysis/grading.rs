@@ -13,7 +13,11 @@ pub fn percent_passing(diameters: &[f64], masses: &[f64], sieves: &[f64]) -> Vec
     sieves
         .iter()
         .map(|&s| {
-            let m: f64 = order.iter().take_while(|&&i| diameters[i] <= s).map(|&i| masses[i]).sum();
+            let m: f64 = order
+                .iter()
+                .take_while(|&&i| diameters[i] <= s)
+                .map(|&i| masses[i])
+                .sum();
             100.0 * m / total
         })
         .collect()
@@ -21,7 +25,9 @@ pub fn percent_passing(diameters: &[f64], masses: &[f64], sieves: &[f64]) -> Vec
 
 /// Sieve sizes from `d_max` down by factors of 2^{1/4} to `d_max`/2¹² (m).
 pub fn standard_sieves(d_max: f64) -> Vec<f64> {
-    (0..=48).map(|k| d_max * 2f64.powf(-k as f64 / 4.0)).collect()
+    (0..=48)
+        .map(|k| d_max * 2f64.powf(-k as f64 / 4.0))
+        .collect()
 }
 
 /// Particles grouped into size ranks: sizes within 1 % of each other form one rank.
@@ -41,7 +47,10 @@ pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
     for x in d {
         match ranks.last_mut() {
             Some(r) if x >= r.diameter * 0.99 => r.count += 1,
-            _ => ranks.push(SizeRank { diameter: x, count: 1 }),
+            _ => ranks.push(SizeRank {
+                diameter: x,
+                count: 1,
+            }),
         }
     }
     ranks

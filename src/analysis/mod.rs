@@ -7,4 +7,6 @@ pub mod grading;
 
 pub use compression::{analyse_compression, fit_line, voids_ratio, CompressionAnalysis, LineFit};
 pub use contacts::{contact_statistics, ContactStatistics, RankContacts};
-pub use grading::{fractal_dimension, percent_passing, size_ranks, standard_sieves, FractalFit, SizeRank};
+pub use grading::{
+    fractal_dimension, percent_passing, size_ranks, standard_sieves, FractalFit, SizeRank,
+};

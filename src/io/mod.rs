@@ -1,9 +1,15 @@
 //! Writing results: the run directory, JSON summaries, CSV tables and ParaView frames.
 
+#[cfg(feature = "plot")]
+mod plot;
 mod table;
+#[cfg(feature = "vtk")]
 mod vtk;
 
+#[cfg(feature = "plot")]
+pub use plot::{Plot, Series};
 pub use table::Table;
+#[cfg(feature = "vtk")]
 pub use vtk::ParticleFrame;
 
 use crate::scene::SceneError;

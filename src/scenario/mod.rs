@@ -15,7 +15,10 @@ pub use error::ScenarioError;
 pub use impact::{
     check_overlaps, ImpactSetup, ImpactSpec, ParticleSpec, WallGeometrySpec, OVERLAP_TOLERANCE,
 };
-pub use oedometer::{BreakageSpec, Grading, LoadingSpec, OedometerGeometry, OedometerSetup, OedometerSpec, OutputSpec, SampleSpec};
+pub use oedometer::{
+    BreakageSpec, Grading, LoadingSpec, OedometerGeometry, OedometerSetup, OedometerSpec,
+    OutputSpec, SampleSpec,
+};
 pub use single_particle::{SingleParticleSetup, SingleParticleSpec};
 
 use serde::Serialize;

@@ -168,7 +168,10 @@ impl OedometerSpec {
         positive("oedometer.height", g.height)?;
         let s = &self.sample;
         if s.count == 0 {
-            return Err(ScenarioError::invalid("sample.count", "at least one particle is required"));
+            return Err(ScenarioError::invalid(
+                "sample.count",
+                "at least one particle is required",
+            ));
         }
         let largest = match (s.diameter, s.grading) {
             (Some(d), None) => {
@@ -180,10 +183,16 @@ impl OedometerSpec {
                 positive("sample.grading.d_max", gr.d_max)?;
                 positive("sample.grading.d50", gr.d50)?;
                 if !(gr.d_min < gr.d50 && gr.d50 < gr.d_max) {
-                    return Err(ScenarioError::invalid("sample.grading", "needs d_min < d50 < d_max"));
+                    return Err(ScenarioError::invalid(
+                        "sample.grading",
+                        "needs d_min < d50 < d_max",
+                    ));
                 }
                 if !(gr.cu.is_finite() && gr.cu > 1.0) {
-                    return Err(ScenarioError::invalid("sample.grading.cu", format!("must be > 1, got {}", gr.cu)));
+                    return Err(ScenarioError::invalid(
+                        "sample.grading.cu",
+                        format!("must be > 1, got {}", gr.cu),
+                    ));
                 }
                 gr.d_max
             }
@@ -195,7 +204,10 @@ impl OedometerSpec {
             }
         };
         if !(s.preparation_friction.is_finite() && s.preparation_friction >= 0.0) {
-            return Err(ScenarioError::invalid("sample.preparation_friction", "must be a finite number ≥ 0"));
+            return Err(ScenarioError::invalid(
+                "sample.preparation_friction",
+                "must be a finite number ≥ 0",
+            ));
         }
         if let Some(e) = s.initial_voids_ratio {
             positive("sample.initial_voids_ratio", e)?;
@@ -203,7 +215,10 @@ impl OedometerSpec {
         if largest >= g.diameter || largest >= g.height {
             return Err(ScenarioError::invalid(
                 "sample",
-                format!("particles of {largest} m do not fit in the {} × {} m cell", g.diameter, g.height),
+                format!(
+                    "particles of {largest} m do not fit in the {} × {} m cell",
+                    g.diameter, g.height
+                ),
             ));
         }
         let solid = s.count as f64 * std::f64::consts::PI / 6.0 * largest.powi(3);
@@ -211,18 +226,29 @@ impl OedometerSpec {
         if s.grading.is_none() && solid > 0.6 * cell {
             return Err(ScenarioError::invalid(
                 "sample.count",
-                format!("{} particles fill {:.0} % of the cell; more than 60 % cannot be packed", s.count, 100.0 * solid / cell),
+                format!(
+                    "{} particles fill {:.0} % of the cell; more than 60 % cannot be packed",
+                    s.count,
+                    100.0 * solid / cell
+                ),
             ));
         }
         self.strength
             .check()
             .map_err(|(f, why)| ScenarioError::invalid(format!("strength.{f}"), why))?;
         let b = &self.breakage;
-        let mechanism = Mechanism::from_count(b.fragments)
-            .ok_or_else(|| ScenarioError::invalid("breakage.fragments", format!("must be 2, 3 or 4, got {}", b.fragments)))?;
+        let mechanism = Mechanism::from_count(b.fragments).ok_or_else(|| {
+            ScenarioError::invalid(
+                "breakage.fragments",
+                format!("must be 2, 3 or 4, got {}", b.fragments),
+            )
+        })?;
         positive("breakage.interval", b.interval)?;
         if !(b.release_time.is_finite() && b.release_time >= 0.0) {
-            return Err(ScenarioError::invalid("breakage.release_time", "must be a finite number ≥ 0"));
+            return Err(ScenarioError::invalid(
+                "breakage.release_time",
+                "must be a finite number ≥ 0",
+            ));
         }
         let l = &self.loading;
         positive("loading.increment", l.increment)?;
@@ -230,7 +256,10 @@ impl OedometerSpec {
         positive("loading.max_platen_speed", l.max_platen_speed)?;
         positive("loading.stress_tolerance", l.stress_tolerance)?;
         if l.max_stress < l.increment {
-            return Err(ScenarioError::invalid("loading.max_stress", "must be at least one increment"));
+            return Err(ScenarioError::invalid(
+                "loading.max_stress",
+                "must be at least one increment",
+            ));
         }
         let material = match &self.material {
             Some(name) => common.material_index(name, "material")?,

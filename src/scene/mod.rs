@@ -9,7 +9,9 @@ mod single_particle;
 
 pub use error::SceneError;
 pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, WallOutcome};
-pub use single_particle::{run_single_particle, CrushTest, SingleParticleSummary};
 pub use oedometer::{run_oedometer, OedometerSummary, Stage};
 pub use platen::PlatenServo;
-pub use preparation::{platen_height, prepare_oedometer, sample_diameters, PreparedSample};
+pub use preparation::{
+    expand_radii, platen_height, prepare_oedometer, sample_diameters, PreparedSample,
+};
+pub use single_particle::{run_single_particle, CrushTest, SingleParticleSummary};

@@ -5,9 +5,12 @@
 use super::error::SceneError;
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
-use crate::analysis::{analyse_compression, contact_statistics, fractal_dimension, percent_passing, standard_sieves, voids_ratio, CompressionAnalysis, FractalFit, RankContacts};
+use crate::analysis::{
+    analyse_compression, contact_statistics, fractal_dimension, percent_passing, standard_sieves,
+    voids_ratio, CompressionAnalysis, FractalFit, RankContacts,
+};
 use crate::breakage::CrushingLayer;
-use crate::io::{Table, ParticleFrame};
+use crate::io::Table;
 use crate::scenario::OedometerSetup;
 use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
@@ -88,7 +91,14 @@ fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
 /// Runs the oedometer, writing `compression.csv`, `psd.csv` and `summary.json` (rewritten
 /// after every level, so an interrupted run keeps what it has) and ParaView frames into
 /// `dir`. `progress` prints a line per level to standard error.
-pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f64, seed: u64, dir: &Path, progress: bool) -> Result<OedometerSummary, SceneError> {
+pub fn run_oedometer(
+    setup: &OedometerSetup,
+    config: DemConfig,
+    wall_friction: f64,
+    seed: u64,
+    dir: &Path,
+    progress: bool,
+) -> Result<OedometerSummary, SceneError> {
     let started = Instant::now();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let loading = setup.loading;
@@ -102,15 +112,44 @@ pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f
     let initial_particles = dem.particles().len();
     let e0 = voids_ratio(area, platen_height(&dem, platen), solid);
     if progress {
-        eprintln!("prepared {initial_particles} particles in {prep_time:.1} s: e0 = {e0:.4} at {:.3} MPa", seating / 1e6);
+        eprintln!(
+            "prepared {initial_particles} particles in {prep_time:.1} s: e0 = {e0:.4} at {:.3} MPa",
+            seating / 1e6
+        );
     }
-    let mut layer = CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
+    let mut layer =
+        CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
     layer.register(dem.particles());
     layer.restart_clock(dem.time());
     let mut servo = PlatenServo::new(loading.max_platen_speed, 0.2 * loading.increment);
-    let sieves = standard_sieves(setup.sample.diameter.or(setup.sample.grading.map(|g| g.d_max)).unwrap_or(2e-3));
-    let mut compression = Table::create(&dir.join("compression.csv"), &["vertical_stress", "voids_ratio", "particles", "target_stress", "breakages", "time", "steps", "time_step", "converged", "fractal_dimension", "same_size_fraction", "wall_time"])?;
-    let mut psd = Table::create(&dir.join("psd.csv"), &["vertical_stress", "size", "percent_passing"])?;
+    let sieves = standard_sieves(
+        setup
+            .sample
+            .diameter
+            .or(setup.sample.grading.map(|g| g.d_max))
+            .unwrap_or(2e-3),
+    );
+    let mut compression = Table::create(
+        &dir.join("compression.csv"),
+        &[
+            "vertical_stress",
+            "voids_ratio",
+            "particles",
+            "target_stress",
+            "breakages",
+            "time",
+            "steps",
+            "time_step",
+            "converged",
+            "fractal_dimension",
+            "same_size_fraction",
+            "wall_time",
+        ],
+    )?;
+    let mut psd = Table::create(
+        &dir.join("psd.csv"),
+        &["vertical_stress", "size", "percent_passing"],
+    )?;
     let mut summary = OedometerSummary {
         initial_voids_ratio: e0,
         seating_stress: seating,
@@ -121,12 +160,30 @@ pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f
         wall_time: [prep_time, 0.0],
         complete: false,
     };
+    let mut gradings: Vec<(f64, Vec<f64>)> = Vec::new();
     let loading_start = Instant::now();
     let all_targets = targets(loading.increment, loading.max_stress, loading.unload);
     let last = all_targets.len();
     for (level, &target) in all_targets.iter().enumerate() {
-        let converged = hold_level(&mut dem, &mut layer, &mut servo, platen, area, target, loading.stress_tolerance)?;
-        let stage = record_stage(&dem, &layer, platen, area, solid, target, converged, loading_start.elapsed().as_secs_f64());
+        let converged = hold_level(
+            &mut dem,
+            &mut layer,
+            &mut servo,
+            platen,
+            area,
+            target,
+            loading.stress_tolerance,
+        )?;
+        let stage = record_stage(
+            &dem,
+            &layer,
+            platen,
+            area,
+            solid,
+            target,
+            converged,
+            loading_start.elapsed().as_secs_f64(),
+        );
         compression.row(&[
             stage.vertical_stress,
             stage.voids_ratio,
@@ -143,12 +200,27 @@ pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f
         ])?;
         let p = dem.particles();
         let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
-        for (size, pass) in sieves.iter().zip(percent_passing(&diameters, &p.mass, &sieves)) {
+        for (size, pass) in sieves
+            .iter()
+            .zip(percent_passing(&diameters, &p.mass, &sieves))
+        {
             psd.row(&[stage.vertical_stress, *size, pass])?;
         }
-        if level == 0 || level + 1 == last || setup.output.vtk_stresses.iter().any(|s| (s / target - 1.0).abs() < 1e-6) {
+        #[cfg(feature = "vtk")]
+        if level == 0
+            || level + 1 == last
+            || setup
+                .output
+                .vtk_stresses
+                .iter()
+                .any(|s| (s / target - 1.0).abs() < 1e-6)
+        {
             write_frame(&dem, &mut layer, dir, target)?;
         }
+        gradings.push((
+            stage.vertical_stress,
+            percent_passing(&diameters, &p.mass, &sieves),
+        ));
         if progress {
             let elapsed = loading_start.elapsed().as_secs_f64();
             eprintln!(
@@ -169,6 +241,8 @@ pub fn run_oedometer(setup: &OedometerSetup, config: DemConfig, wall_friction: f
         summary.complete = level + 1 == last;
         summary.compression = loading_analysis(&summary.stages);
         crate::io::write_json(&dir.join("summary.json"), &summary)?;
+        #[cfg(feature = "plot")]
+        plots::write_all(dir, &summary, &sieves, &gradings)?;
     }
     Ok(summary)
 }
@@ -190,7 +264,15 @@ fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
 /// while the stress is within tolerance and the platen is at rest. Returns whether it
 /// settled within [`MAX_PASSES_PER_LEVEL`] passes.
-fn hold_level(dem: &mut DemSolver, layer: &mut CrushingLayer, servo: &mut PlatenServo, platen: usize, area: f64, target: f64, tolerance: f64) -> Result<bool, SceneError> {
+fn hold_level(
+    dem: &mut DemSolver,
+    layer: &mut CrushingLayer,
+    servo: &mut PlatenServo,
+    platen: usize,
+    area: f64,
+    target: f64,
+    tolerance: f64,
+) -> Result<bool, SceneError> {
     let mut passes = 0;
     loop {
         let stress = dem.walls()[platen].force.z / area;
@@ -217,7 +299,16 @@ fn hold_level(dem: &mut DemSolver, layer: &mut CrushingLayer, servo: &mut Platen
 }
 
 #[allow(clippy::too_many_arguments)]
-fn record_stage(dem: &DemSolver, layer: &CrushingLayer, platen: usize, area: f64, solid: f64, target: f64, converged: bool, wall_time: f64) -> Stage {
+fn record_stage(
+    dem: &DemSolver,
+    layer: &CrushingLayer,
+    platen: usize,
+    area: f64,
+    solid: f64,
+    target: f64,
+    converged: bool,
+    wall_time: f64,
+) -> Stage {
     let p = dem.particles();
     let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
     let stats = contact_statistics(p, dem);
@@ -239,15 +330,178 @@ fn record_stage(dem: &DemSolver, layer: &CrushingLayer, platen: usize, area: f64
 }
 
 /// Writes a ParaView frame of the particles with radius, generation, q and strength.
-fn write_frame(dem: &DemSolver, layer: &mut CrushingLayer, dir: &Path, target: f64) -> Result<(), SceneError> {
+#[cfg(feature = "vtk")]
+fn write_frame(
+    dem: &DemSolver,
+    layer: &mut CrushingLayer,
+    dir: &Path,
+    target: f64,
+) -> Result<(), SceneError> {
     let p = dem.particles();
     let q = layer.criterion_values(p, dem);
-    let frame = ParticleFrame {
+    let frame = crate::io::ParticleFrame {
         position: &p.position,
         radius: &p.radius,
-        generation: p.id.iter().map(|&id| layer.generation_of(id).unwrap_or(0) as f64).collect(),
+        generation: p
+            .id
+            .iter()
+            .map(|&id| layer.generation_of(id).unwrap_or(0) as f64)
+            .collect(),
         q,
-        strength: p.id.iter().map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY)).collect(),
+        strength: p
+            .id
+            .iter()
+            .map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY))
+            .collect(),
     };
     frame.write_vtk(&dir.join(format!("particles_{:07.2}MPa.vtk", target / 1e6)))
+}
+
+#[cfg(feature = "plot")]
+mod plots {
+    //! The figures of a run: the paper's Figs 5, 6, 19, 21, 22 and 23 for this run.
+
+    use super::{OedometerSummary, SceneError};
+    use crate::io::{Plot, Series};
+    use std::path::Path;
+
+    /// At most this many stages are drawn on the grading and fractal plots.
+    const CURVES: usize = 7;
+
+    fn pick<T>(items: &[T]) -> Vec<&T> {
+        let step = items.len().div_ceil(CURVES).max(1);
+        let mut out: Vec<&T> = items.iter().step_by(step).collect();
+        if let Some(last) = items.last() {
+            if !std::ptr::eq(*out.last().unwrap_or(&last), last) {
+                out.push(last);
+            }
+        }
+        out
+    }
+
+    fn plot(title: &str, x: &str, y: &str, logs: (bool, bool), series: Vec<Series>) -> Plot {
+        Plot {
+            title: title.into(),
+            x_label: x.into(),
+            y_label: y.into(),
+            x_log: logs.0,
+            y_log: logs.1,
+            series,
+        }
+    }
+
+    pub(super) fn write_all(
+        dir: &Path,
+        s: &OedometerSummary,
+        sieves: &[f64],
+        gradings: &[(f64, Vec<f64>)],
+    ) -> Result<(), SceneError> {
+        let line = |f: &dyn Fn(&super::Stage) -> Option<(f64, f64)>| -> Vec<(f64, f64)> {
+            s.stages.iter().filter_map(f).collect()
+        };
+        let ncl = line(&|st| Some((st.vertical_stress / 1e6, st.voids_ratio)));
+        plot(
+            "Compression line",
+            "vertical stress σ (MPa)",
+            "voids ratio e",
+            (true, false),
+            vec![Series {
+                label: "e".into(),
+                points: ncl.clone(),
+            }],
+        )
+        .write(&dir.join("compression_e_log_sigma.svg"))?;
+        plot(
+            "Compression line, double logarithmic",
+            "vertical stress σ (MPa)",
+            "voids ratio e",
+            (true, true),
+            vec![Series {
+                label: "e".into(),
+                points: ncl,
+            }],
+        )
+        .write(&dir.join("compression_log_e_log_sigma.svg"))?;
+        // Sieves finer than the finest particle of the last grading add only zeros.
+        let finest = gradings.last().map_or(0, |(_, pass)| {
+            pass.iter().rposition(|&p| p > 0.0).map_or(0, |k| k + 1)
+        });
+        let curves = pick(gradings)
+            .into_iter()
+            .map(|(sigma, pass)| Series {
+                label: format!("{:.0} MPa", sigma / 1e6),
+                points: sieves
+                    .iter()
+                    .zip(pass)
+                    .take(finest.max(2) + 1)
+                    .map(|(d, p)| (d * 1e3, *p))
+                    .collect(),
+            })
+            .collect();
+        plot(
+            "Grading curves",
+            "particle size (mm)",
+            "percent passing by mass",
+            (true, false),
+            curves,
+        )
+        .write(&dir.join("grading.svg"))?;
+        let fractal = pick(&s.stages)
+            .into_iter()
+            .map(|st| {
+                let mut cumulative = 0usize;
+                let total: usize = st.ranks.iter().map(|r| r.particles).sum();
+                Series {
+                    label: format!("{:.0} MPa", st.vertical_stress / 1e6),
+                    points: st
+                        .ranks
+                        .iter()
+                        .map(|r| {
+                            cumulative += r.particles;
+                            (
+                                r.diameter * 1e3,
+                                100.0 * cumulative as f64 / total.max(1) as f64,
+                            )
+                        })
+                        .collect(),
+                }
+            })
+            .collect();
+        plot(
+            "N(L ≥ d), percent by number",
+            "particle size d (mm)",
+            "percent by number ≥ d",
+            (true, true),
+            fractal,
+        )
+        .write(&dir.join("fractal.svg"))?;
+        let d = line(&|st| {
+            st.fractal
+                .as_ref()
+                .map(|f| (st.vertical_stress / 1e6, f.dimension))
+        });
+        plot(
+            "Fractal dimension",
+            "vertical stress σ (MPa)",
+            "D",
+            (false, false),
+            vec![Series {
+                label: "D".into(),
+                points: d,
+            }],
+        )
+        .write(&dir.join("fractal_dimension.svg"))?;
+        let same = line(&|st| Some((st.vertical_stress / 1e6, 100.0 * st.same_size_fraction)));
+        plot(
+            "Contacts between same-sized particles",
+            "vertical stress σ (MPa)",
+            "percent of contacts",
+            (false, false),
+            vec![Series {
+                label: "same size".into(),
+                points: same,
+            }],
+        )
+        .write(&dir.join("same_size_contacts.svg"))
+    }
 }

@@ -31,7 +31,8 @@ pub fn sample_diameters<R: Rng>(spec: &SampleSpec, rng: &mut R) -> Vec<f64> {
         (None, Some(g)) => {
             let sigma = g.cu.ln() / (0.253_347 + 1.281_552);
             let mu = g.d50.ln() - 3.0 * sigma * sigma;
-            let normal = Normal::new(mu, sigma).unwrap_or_else(|_| Normal::new(mu, 1e-9).expect("finite"));
+            let normal =
+                Normal::new(mu, sigma).unwrap_or_else(|_| Normal::new(mu, 1e-9).expect("finite"));
             let mut out = Vec::with_capacity(spec.count);
             while out.len() < spec.count {
                 let d = normal.sample(rng).exp();
@@ -65,12 +66,21 @@ pub fn platen_height(dem: &DemSolver, platen: usize) -> f64 {
 /// damping, time step). Radius expansion runs frictionless (or at the sample's
 /// preparation friction) with local damping 0.7 in the closed cell; the platen is then
 /// seated at `seating_stress` (Pa) with the loading friction.
-pub fn prepare_oedometer<R: Rng>(setup: &OedometerSetup, config: DemConfig, wall_friction: f64, seating_stress: f64, rng: &mut R) -> Result<PreparedSample, SceneError> {
+pub fn prepare_oedometer<R: Rng>(
+    setup: &OedometerSetup,
+    config: DemConfig,
+    wall_friction: f64,
+    seating_stress: f64,
+    rng: &mut R,
+) -> Result<PreparedSample, SceneError> {
     let g = setup.geometry;
     let radius = 0.5 * g.diameter;
     let area = std::f64::consts::PI * radius * radius;
     let diameters = sample_diameters(&setup.sample, rng);
-    let solid: f64 = diameters.iter().map(|d| std::f64::consts::PI / 6.0 * d.powi(3)).sum();
+    let solid: f64 = diameters
+        .iter()
+        .map(|d| std::f64::consts::PI / 6.0 * d.powi(3))
+        .sum();
     // Radius expansion fills a cell whose height gives the requested initial voids ratio.
     let height = setup
         .sample
@@ -84,7 +94,8 @@ pub fn prepare_oedometer<R: Rng>(setup: &OedometerSetup, config: DemConfig, wall
         z_min: 0.0,
         z_max: height,
     };
-    let centres = insert_random(&small, &region, rng).map_err(|e| SceneError::Unstable(format!("sample insertion: {e}")))?;
+    let centres = insert_random(&small, &region, rng)
+        .map_err(|e| SceneError::Unstable(format!("sample insertion: {e}")))?;
     let prep_config = DemConfig {
         particle_friction: setup.sample.preparation_friction,
         damping: Damping::Local { alpha: 0.7 },
@@ -123,7 +134,7 @@ pub fn prepare_oedometer<R: Rng>(setup: &OedometerSetup, config: DemConfig, wall
 
 /// Grows every radius from `start_scale` of its final value to full size, alternating
 /// growth and relaxation so that the packing rearranges instead of jamming dynamically.
-fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneError> {
+pub fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneError> {
     let mut scale = start_scale;
     while scale < 1.0 {
         for _ in 0..200 {
@@ -149,7 +160,12 @@ fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneError>
 }
 
 /// Lowers the top platen until it carries `stress` (Pa) at rest.
-fn seat_platen(dem: &mut DemSolver, platen: usize, area: f64, stress: f64) -> Result<(), SceneError> {
+fn seat_platen(
+    dem: &mut DemSolver,
+    platen: usize,
+    area: f64,
+    stress: f64,
+) -> Result<(), SceneError> {
     let target = stress * area;
     let v_max = 0.05;
     for _ in 0..2000 {
@@ -166,7 +182,9 @@ fn seat_platen(dem: &mut DemSolver, platen: usize, area: f64, stress: f64) -> Re
             return Ok(());
         }
     }
-    Err(SceneError::Unstable(format!("the platen did not seat at {stress:.3e} Pa during preparation")))
+    Err(SceneError::Unstable(format!(
+        "the platen did not seat at {stress:.3e} Pa during preparation"
+    )))
 }
 
 /// Runs until the kinetic energy is negligible.

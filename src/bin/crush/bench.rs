@@ -4,8 +4,8 @@
 //!
 //! * `oedo620`: 620 spheres of 2 mm in a 30 mm cylinder, poured under gravity, then
 //!   compressed by a servo platen to 10 MPa and held (the peers' `in.oedo620`);
-//! * `poly20k`: 20,000 polydisperse spheres (d = 0.25–1.25 mm, size ratio 5) compressed
-//!   by a servo platen to a dense pack at about 1 MPa, stepped with the platen fixed;
+//! * `poly20k`: 20,000 polydisperse spheres (d = 0.25–1.25 mm, size ratio 5) grown by
+//!   radius expansion to a dense pack with locked-in stress, stepped with the walls fixed;
 //! * `peer20k`: the peers' exact 20,000-sphere packing (`packing20k.txt`), with gravity
 //!   and a servo platen, as in `in.bench20k`.
 
@@ -88,10 +88,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         pass_cost(&loaded)?;
     }
     if wants("poly20k") {
-        eprintln!("poly20k: servo compaction of 20,000 grains (untimed)…");
+        eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
         for &t in &thread_counts {
-            let f = in_pool(t, || hold(pack.clone(), "poly20k", "hold at 1 MPa, platen fixed", args.steps, t))?;
+            let f = in_pool(t, || {
+                hold(
+                    pack.clone(),
+                    "poly20k",
+                    "dense pack, walls fixed",
+                    args.steps,
+                    t,
+                )
+            })?;
             print_figure(&f);
             figures.push(f);
         }
@@ -121,14 +129,34 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 fn print_header() {
     println!(
         "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9} {:>13} {:>10} {:>8} {:>8} {:>7}",
-        "case", "phase", "threads", "N", "steps", "wall s", "pstep/s", "dt s", "contacts", "listed", "builds"
+        "case",
+        "phase",
+        "threads",
+        "N",
+        "steps",
+        "wall s",
+        "pstep/s",
+        "dt s",
+        "contacts",
+        "listed",
+        "builds"
     );
 }
 
 fn print_figure(f: &Figure) {
     println!(
         "{:<8} {:<28} {:>7} {:>6} {:>8} {:>9.2} {:>13.3e} {:>10.3e} {:>8} {:>8} {:>7}",
-        f.case, f.phase, f.threads, f.particles, f.steps, f.wall_s, f.particle_steps_per_s, f.dt, f.contacts, f.candidates, f.list_builds
+        f.case,
+        f.phase,
+        f.threads,
+        f.particles,
+        f.steps,
+        f.wall_s,
+        f.particle_steps_per_s,
+        f.dt,
+        f.contacts,
+        f.candidates,
+        f.list_builds
     );
 }
 
@@ -218,38 +246,15 @@ fn pour_620() -> Result<DemSolver> {
             break;
         }
     }
-    let mut dem = rebuilt(
-        &dem,
-        dem.materials().to_vec(),
-        DemConfig {
-            gravity: Vector::new(0.0, 0.0, -9.81),
-            ..*dem.config()
-        },
-    );
+    dem.set_config(DemConfig {
+        gravity: Vector::new(0.0, 0.0, -9.81),
+        ..*dem.config()
+    });
     for _ in 0..10_000 {
         dem.step();
     }
     dem.check_finite().map_err(anyhow::Error::msg)?;
     Ok(dem)
-}
-
-/// A copy of `dem`'s particles and walls with other materials and configuration.
-fn rebuilt(dem: &DemSolver, materials: Vec<Material>, config: DemConfig) -> DemSolver {
-    let mut out = DemSolver::new(materials, config);
-    let p = dem.particles();
-    for i in 0..p.len() {
-        out.add_particle(Sphere {
-            position: p.position[i],
-            velocity: p.velocity[i],
-            angular_velocity: p.angular_velocity[i],
-            radius: p.radius[i],
-            material: p.material[i],
-        });
-    }
-    for w in dem.walls() {
-        out.add_wall(*w);
-    }
-    out
 }
 
 fn top_of(dem: &DemSolver) -> f64 {
@@ -508,11 +513,10 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
     Ok(vec![compress, held])
 }
 
-/// 20,000 frictionless grains with diameters uniform in 0.25–1.25 mm, inserted at a solid
-/// fraction of 0.3 in the 30 mm cylinder and compressed by a servo platen. The grains
-/// are made 1000 times softer for this (a 31× larger step) and the target is 1 kPa; the
-/// real grains then hold the same overlaps, hence the same geometry, at about 1 MPa,
-/// with the servo target raised to match.
+/// 20,000 grains with diameters uniform in 0.25–1.25 mm, inserted at a solid fraction of
+/// 0.3 in a closed 30 mm cylinder sized for 0.62, and grown frictionless to full size by
+/// radius expansion: a dense pack with its locked-in stress, which is reported. The
+/// timed run then has friction 0.5 and viscous damping, like the peers' workloads.
 fn expand_poly20k() -> Result<DemSolver> {
     let n = 20_000;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20_000);
@@ -524,59 +528,44 @@ fn expand_poly20k() -> Result<DemSolver> {
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
         .sum();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
+    let height = solid / 0.62 / area;
+    let start_scale = (0.3_f64 / 0.62).cbrt();
     let region = CylinderRegion {
         radius: CYLINDER_RADIUS,
         z_min: 0.0,
-        z_max: solid / 0.3 / area,
+        z_max: height,
     };
-    let x = insert_random(&radii, &region, &mut rng)?;
-    let soft = Material {
-        shear_modulus: QUARTZ.shear_modulus / 1000.0,
-        ..QUARTZ
-    };
-    let config = DemConfig::default().with_damping(Damping::Local { alpha: 0.3 });
-    let mut dem = DemSolver::new(vec![soft], config);
-    for (&p, &r) in x.iter().zip(&radii) {
+    let small: Vec<f64> = radii.iter().map(|r| r * start_scale).collect();
+    let x = insert_random(&small, &region, &mut rng)?;
+    let mut dem = DemSolver::new(
+        vec![QUARTZ],
+        DemConfig::default().with_damping(Damping::Local { alpha: 0.7 }),
+    );
+    for (&p, &r) in x.iter().zip(&small) {
         dem.add_particle(Sphere::at_rest(p, r, 0));
     }
     oedometer_walls(&mut dem);
-    let platen = add_platen(&mut dem, 1e-6);
-    let soft_target = 1e3 * area;
-    // Settled: within 2 % of the target at three checks in a row.
-    let mut settled = false;
-    let mut in_band = 0;
-    for _ in 0..600 {
-        for _ in 0..500 {
-            servo_at(&mut dem, platen, soft_target, 2.0);
-            dem.step();
-        }
-        let f = dem.walls()[platen].force.z;
-        in_band = if (f / soft_target - 1.0).abs() < 0.02 { in_band + 1 } else { 0 };
-        if in_band >= 3 {
-            settled = true;
-            break;
-        }
-    }
-    if !settled {
-        bail!("poly20k: the soft packing did not settle at 1 kPa");
-    }
-    let stiff_config = DemConfig::default()
-        .with_friction(0.5)
-        .with_damping(Damping::Viscous { restitution: 0.5 });
-    // Same geometry, real stiffness.
-    let mut out = rebuilt(&dem, vec![QUARTZ], stiff_config);
-    for p in out.particles_mut().velocity.iter_mut() {
-        *p = Vector::zeros();
-    }
-    out.walls_mut()[platen].velocity = Vector::zeros();
-    out.prepare();
-    eprintln!(
-        "  solid fraction {:.3}, platen stress {:.3} MPa after stiffening, {} contacts",
-        solid / (area * platen_z(&out, platen)),
-        out.walls()[platen].force.z / area / 1e6,
-        contacts(&out)
+    let top = dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::new(0.0, 0.0, height),
+        normal: -Vector::z(),
+    }));
+    rapier_crush::scene::expand_radii(&mut dem, start_scale)?;
+    dem.set_config(
+        DemConfig::default()
+            .with_friction(0.5)
+            .with_damping(Damping::Viscous { restitution: 0.5 }),
     );
-    Ok(out)
+    for _ in 0..20_000 {
+        dem.step();
+    }
+    eprintln!(
+        "  solid fraction {:.3}, top-wall stress {:.3} MPa, {} contacts, kinetic energy {:.2e} J",
+        solid / (area * height),
+        dem.walls()[top].force.z / area / 1e6,
+        contacts(&dem),
+        dem.particles().kinetic_energy()
+    );
+    Ok(dem)
 }
 
 fn hold(mut dem: DemSolver, case: &str, phase: &str, steps: u64, threads: usize) -> Result<Figure> {

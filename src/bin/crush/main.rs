@@ -122,7 +122,14 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
         }
         Kind::Oedometer(spec) => {
             let setup = spec.setup(&s.common)?;
-            let summary = run_oedometer(&setup, s.common.dem_config(), s.common.friction.wall, s.common.seed, dir, true)?;
+            let summary = run_oedometer(
+                &setup,
+                s.common.dem_config(),
+                s.common.friction.wall,
+                s.common.seed,
+                dir,
+                true,
+            )?;
             let c = &summary.compression;
             eprintln!(
                 "oedometer: e0 = {:.4}, yield {} MPa, Cc = {}, log–log slope = {}, mass error {:.1e}, {:.0} s wall",
