@@ -86,7 +86,7 @@ pub fn contact_statistics(
     for i in order {
         if members
             .first()
-            .is_some_and(|&f| !(r[i] >= r[f] * (1.0 - SAME_SIZE)))
+            .is_some_and(|&f| r[i] < r[f] * (1.0 - SAME_SIZE))
         {
             flush(&mut members, &mut ranks);
         }

@@ -3,6 +3,7 @@
 //! rather than every particle against every wall.
 
 use crate::math::Vector;
+use crate::particles::ParticleStore;
 use crate::walls::Wall;
 use std::collections::HashMap;
 
@@ -34,14 +35,13 @@ impl WallList {
     /// `wall_skin` can bring an unlisted contact. History is matched by particle id.
     pub fn rebuild(
         &mut self,
-        position: &[Vector],
-        radius: &[f64],
-        id: &[u64],
+        particles: &ParticleStore,
         skin: &[f64],
         wall_skin: f64,
         walls: &[Wall],
         with_history: bool,
     ) {
+        let (position, radius, id) = (&particles.position, &particles.radius, &particles.id);
         let old: HashMap<(u64, u32), Vector> = if with_history {
             self.keys
                 .iter()

@@ -391,15 +391,8 @@ impl DemSolver {
             .resize(self.list.len(), PairState::default());
         let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
         let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
-        self.walls_near.rebuild(
-            &p.position,
-            &p.radius,
-            &p.id,
-            &skin,
-            wall_skin,
-            &self.walls,
-            wall_history,
-        );
+        self.walls_near
+            .rebuild(p, &skin, wall_skin, &self.walls, wall_history);
         self.wall_state.clear();
         self.wall_state
             .resize(self.walls_near.len(), WallState::default());
