@@ -59,7 +59,7 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
 /// What the compression line says, over the post-yield linear range.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CompressionAnalysis {
-    /// Yield stress (Pa): the stress of maximum curvature of e against log₁₀σ.
+    /// Yield stress (Pa): where e leaves its elastic line by more than [`YIELD_DEPARTURE`].
     pub yield_stress: Option<f64>,
     /// Stresses (Pa) bounding the range used for the slopes.
     pub fit_range: Option<[f64; 2]>,
@@ -73,44 +73,42 @@ pub struct CompressionAnalysis {
     pub log_log_slope_r2: Option<f64>,
 }
 
+/// How far (in e) the curve must fall below its extrapolated elastic line to have yielded.
+pub const YIELD_DEPARTURE: f64 = 0.01;
+
 /// Analyses a loading curve given as increasing stresses (Pa) and voids ratios.
 ///
-/// The yield stress is where the e–log₁₀σ curve bends most: the largest second
-/// difference of e over three neighbouring levels. The post-yield range runs from twice
-/// the yield stress to the last level (at least three levels; otherwise no slopes).
+/// The elastic line is fitted to e against log₁₀σ over the first three levels; the yield
+/// stress is the first level that falls more than [`YIELD_DEPARTURE`] below it (robust to
+/// the steps that bursts of breakage put in a small sample, where the point of maximum
+/// curvature is not). The post-yield range runs from the level after yield to the last
+/// (at least three levels; otherwise no slopes).
 pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
     let n = stress.len().min(e.len());
     let logs: Vec<f64> = stress[..n].iter().map(|s| s.log10()).collect();
-    let mut yield_stress = None;
-    let mut best = 0.0;
-    for k in 1..n.saturating_sub(1) {
-        let (h1, h2) = (logs[k] - logs[k - 1], logs[k + 1] - logs[k]);
-        if h1 <= 0.0 || h2 <= 0.0 {
-            continue;
-        }
-        // Curvature of e(log σ): a bend downwards is a negative second derivative.
-        let second = 2.0 * ((e[k + 1] - e[k]) / h2 - (e[k] - e[k - 1]) / h1) / (h1 + h2);
-        if -second > best {
-            best = -second;
-            yield_stress = Some(stress[k]);
-        }
-    }
-    let from = yield_stress.map_or(f64::INFINITY, |y| 2.0 * y);
-    let range: Vec<usize> = (0..n).filter(|&k| stress[k] >= from).collect();
+    let elastic = if n >= 4 {
+        fit_line(&logs[..3], &e[..3])
+    } else {
+        None
+    };
+    let yield_index = elastic
+        .and_then(|f| (3..n).find(|&k| e[k] < f.intercept + f.slope * logs[k] - YIELD_DEPARTURE));
     let mut out = CompressionAnalysis {
-        yield_stress,
+        yield_stress: yield_index.map(|k| stress[k]),
         fit_range: None,
         compression_index: None,
         compression_index_r2: None,
         log_log_slope: None,
         log_log_slope_r2: None,
     };
+    let Some(k0) = yield_index else { return out };
+    let range: Vec<usize> = (k0 + 1..n).collect();
     if range.len() >= 3 && range.iter().all(|&k| e[k] > 0.0) {
         let x: Vec<f64> = range.iter().map(|&k| logs[k]).collect();
         let ye: Vec<f64> = range.iter().map(|&k| e[k]).collect();
         let yl: Vec<f64> = range.iter().map(|&k| e[k].log10()).collect();
         if let (Some(a), Some(b)) = (fit_line(&x, &ye), fit_line(&x, &yl)) {
-            out.fit_range = Some([stress[range[0]], stress[*range.last().unwrap_or(&range[0])]]);
+            out.fit_range = Some([stress[k0 + 1], stress[n - 1]]);
             out.compression_index = Some(-a.slope);
             out.compression_index_r2 = Some(a.r_squared);
             out.log_log_slope = Some(-b.slope);
@@ -139,9 +137,10 @@ mod tests {
             })
             .collect();
         let a = analyse_compression(&stress, &e);
-        assert_eq!(a.yield_stress, Some(5e6));
+        // 6 MPa is 0.5·log10(6/5) = 0.04 below the elastic line: the first level past yield.
+        assert_eq!(a.yield_stress, Some(6e6));
         assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
         assert!(a.log_log_slope.unwrap() > 0.0);
-        assert_eq!(a.fit_range.unwrap(), [10e6, 40e6]);
+        assert_eq!(a.fit_range.unwrap(), [7e6, 40e6]);
     }
 }
