@@ -7,7 +7,6 @@
 
 use super::hgrid::{self, SearchStats};
 use crate::math::Vector;
-use std::collections::HashMap;
 
 /// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default)]
@@ -48,16 +47,8 @@ impl PairList {
         skin: &[f64],
         with_history: bool,
     ) {
-        let old: HashMap<(u64, u64), Vector> = if with_history {
-            self.keys
-                .iter()
-                .zip(&self.history)
-                .filter(|(_, h)| h.norm_squared() > 0.0)
-                .map(|(k, h)| (*k, *h))
-                .collect()
-        } else {
-            HashMap::new()
-        };
+        let old_keys = std::mem::take(&mut self.keys);
+        let old_history = std::mem::take(&mut self.history);
         let search: Vec<f64> = radius.iter().zip(skin).map(|(r, s)| r + s).collect();
         self.stats = hgrid::find_pairs(position, &search, usize::MAX, &mut self.pairs);
         self.keys.clear();
@@ -65,14 +56,11 @@ impl PairList {
             let (a, b) = (id[i as usize], id[j as usize]);
             (a.min(b), a.max(b))
         }));
-        self.history.clear();
-        if with_history {
-            self.history.extend(
-                self.keys
-                    .iter()
-                    .map(|k| old.get(k).copied().unwrap_or_else(Vector::zeros)),
-            );
-        }
+        self.history = if with_history {
+            super::carry_history(&old_keys, &old_history, &self.keys)
+        } else {
+            Vec::new()
+        };
         self.reference.clear();
         self.reference.extend_from_slice(position);
         self.reference_radius.clear();

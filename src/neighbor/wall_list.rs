@@ -5,7 +5,6 @@
 use crate::math::Vector;
 use crate::particles::ParticleStore;
 use crate::walls::Wall;
-use std::collections::HashMap;
 
 /// Particles near each wall, with the tangential history of their contacts.
 #[derive(Clone, Debug, Default)]
@@ -42,16 +41,8 @@ impl WallList {
         with_history: bool,
     ) {
         let (position, radius, id) = (&particles.position, &particles.radius, &particles.id);
-        let old: HashMap<(u64, u32), Vector> = if with_history {
-            self.keys
-                .iter()
-                .zip(&self.history)
-                .filter(|(_, h)| h.norm_squared() > 0.0)
-                .map(|(k, h)| (*k, *h))
-                .collect()
-        } else {
-            HashMap::new()
-        };
+        let old_keys = std::mem::take(&mut self.keys);
+        let old_history = std::mem::take(&mut self.history);
         self.entries.clear();
         self.start.clear();
         for i in 0..position.len() {
@@ -70,14 +61,11 @@ impl WallList {
         self.keys.clear();
         self.keys
             .extend(self.entries.iter().map(|&[i, w]| (id[i as usize], w)));
-        self.history.clear();
-        if with_history {
-            self.history.extend(
-                self.keys
-                    .iter()
-                    .map(|k| old.get(k).copied().unwrap_or_else(Vector::zeros)),
-            );
-        }
+        self.history = if with_history {
+            super::carry_history(&old_keys, &old_history, &self.keys)
+        } else {
+            Vec::new()
+        };
         self.origin.clear();
         self.origin.extend(walls.iter().map(|w| w.shape.origin()));
         self.wall_skin = wall_skin;

@@ -465,20 +465,15 @@ impl DemSolver {
 
     /// Pair forces in parallel chunks; the loads are gathered afterwards.
     fn compute_pair_forces(&mut self) {
-        let ctx = PairContext {
-            p: &self.particles,
-            moduli: &self.pair_moduli,
-            n_materials: self.materials.len(),
-            law: &self.law,
-            dt: self.dt,
-            friction: self.config.particle_friction,
-            time: self.time,
-            release: self.config.fragment_release_time,
-        };
+        // The outputs are moved out for the loop so that the kernel can borrow the rest
+        // of the solver (O(1), no copy).
+        let mut states = std::mem::take(&mut self.pair_state);
+        let mut history = std::mem::take(&mut self.list.history);
+        let ctx = self.pair_context();
         let pairs = &self.list.pairs;
         zip_chunks(
-            &mut self.pair_state,
-            &mut self.list.history,
+            &mut states,
+            &mut history,
             PAIR_CHUNK,
             PAIR_CHUNK,
             |first, states, history| {
@@ -487,6 +482,21 @@ impl DemSolver {
                 }
             },
         );
+        self.pair_state = states;
+        self.list.history = history;
+    }
+
+    fn pair_context(&self) -> PairContext<'_> {
+        PairContext {
+            p: &self.particles,
+            moduli: &self.pair_moduli,
+            n_materials: self.materials.len(),
+            law: &self.law,
+            dt: self.dt,
+            friction: self.config.particle_friction,
+            time: self.time,
+            release: self.config.fragment_release_time,
+        }
     }
 
     /// Adds the stored pair and wall forces to the particles, in pair order: the same
@@ -494,12 +504,7 @@ impl DemSolver {
     /// identical bits. A sequential pass over the states, cheap next to the kernels.
     fn scatter_loads(&mut self) {
         let p = &self.particles;
-        let g = self.config.gravity;
-        self.load.clear();
-        self.load.extend((0..p.len()).map(|i| Load {
-            force: g * p.mass[i],
-            torque: Vector::zeros(),
-        }));
+        gravity_loads(&mut self.load, &p.mass, self.config.gravity);
         for (&pair, state) in self.list.pairs.iter().zip(&self.pair_state) {
             if state.overlap > 0.0 {
                 let [i, j] = pair.map(|x| x as usize);
@@ -513,32 +518,22 @@ impl DemSolver {
     /// The single-threaded path: each pair's force is added to both particles as soon
     /// as it is computed, which avoids re-reading the pair states.
     fn compute_and_scatter(&mut self) {
-        let n = self.particles.len();
-        let g = self.config.gravity;
-        self.load.clear();
-        self.load.extend((0..n).map(|i| Load {
-            force: g * self.particles.mass[i],
-            torque: Vector::zeros(),
-        }));
-        let ctx = PairContext {
-            p: &self.particles,
-            moduli: &self.pair_moduli,
-            n_materials: self.materials.len(),
-            law: &self.law,
-            dt: self.dt,
-            friction: self.config.particle_friction,
-            time: self.time,
-            release: self.config.fragment_release_time,
-        };
-        let history = &mut self.list.history;
-        for (k, (&pair, state)) in self.list.pairs.iter().zip(&mut self.pair_state).enumerate() {
+        let mut states = std::mem::take(&mut self.pair_state);
+        let mut history = std::mem::take(&mut self.list.history);
+        let mut load = std::mem::take(&mut self.load);
+        let ctx = self.pair_context();
+        gravity_loads(&mut load, &ctx.p.mass, self.config.gravity);
+        for (k, (&pair, state)) in self.list.pairs.iter().zip(&mut states).enumerate() {
             ctx.update(state, pair, history.get_mut(k));
             if state.overlap > 0.0 {
                 let [i, j] = pair.map(|x| x as usize);
-                self.load[i].add_pair(state, ctx.p.radius[i], true);
-                self.load[j].add_pair(state, ctx.p.radius[j], false);
+                load[i].add_pair(state, ctx.p.radius[i], true);
+                load[j].add_pair(state, ctx.p.radius[j], false);
             }
         }
+        self.pair_state = states;
+        self.list.history = history;
+        self.load = load;
         self.add_wall_loads();
     }
 
@@ -569,6 +564,15 @@ impl DemSolver {
             },
         );
     }
+}
+
+/// Resets the loads to the weight of each particle (true mass times gravity).
+fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
+    load.clear();
+    load.extend(mass.iter().map(|&m| Load {
+        force: g * m,
+        torque: Vector::zeros(),
+    }));
 }
 
 /// Whether force evaluation should take the parallel path.
