@@ -66,6 +66,12 @@ pub struct ParticleStore {
     pub family: Vec<u64>,
     /// Simulated time at which the particle was created (s); 0 for original particles.
     pub birth: Vec<f64>,
+    /// For a fragment, its centre's offset from its parent's centre at birth (m): with
+    /// its siblings' it gives their initial overlaps.
+    pub birth_offset: Vec<Vector>,
+    /// For a fragment, the largest part of its initial overlap with a sibling that acts
+    /// elastically (m); infinite unless an energy-capped release lowered it.
+    pub sibling_allowance: Vec<f64>,
     next_id: u64,
 }
 
@@ -104,6 +110,8 @@ impl ParticleStore {
         self.id.push(self.next_id);
         self.family.push(NO_FAMILY);
         self.birth.push(0.0);
+        self.birth_offset.push(Vector::zeros());
+        self.sibling_allowance.push(f64::INFINITY);
         self.next_id += 1;
         self.len() - 1
     }
@@ -124,6 +132,9 @@ impl ParticleStore {
         breakages
             .iter()
             .map(|b| {
+                // The offsets sum to zero, so the parent's centre is the fragments' mean.
+                let centre = b.fragments.iter().map(|f| f.position).sum::<Vector>()
+                    / b.fragments.len() as f64;
                 b.fragments
                     .iter()
                     .map(|f| {
@@ -137,6 +148,7 @@ impl ParticleStore {
                         let i = self.push_with_mass(sphere, f.mass);
                         self.family[i] = b.id;
                         self.birth[i] = time;
+                        self.birth_offset[i] = f.position - centre;
                         self.id[i]
                     })
                     .collect()
@@ -156,6 +168,8 @@ impl ParticleStore {
         self.id.swap_remove(i);
         self.family.swap_remove(i);
         self.birth.swap_remove(i);
+        self.birth_offset.swap_remove(i);
+        self.sibling_allowance.swap_remove(i);
     }
 
     /// Reorders the particles so that new index k holds old particle `order[k]`.
@@ -174,6 +188,8 @@ impl ParticleStore {
         apply(&mut self.id, order);
         apply(&mut self.family, order);
         apply(&mut self.birth, order);
+        apply(&mut self.birth_offset, order);
+        apply(&mut self.sibling_allowance, order);
     }
 
     /// Index of the particle with stable id `id`, if present (O(n)).

@@ -252,3 +252,47 @@ fn breakage_log_records_the_event() {
     assert_eq!(e.generation, 0);
     assert!((e.diameter - 2e-3).abs() < 1e-15);
 }
+
+#[test]
+fn energy_capped_release_bounds_the_energy_of_new_fragments() {
+    // Break every grain of the same loaded box once, with and without the cap, and
+    // compare the elastic energy in the contacts just after the pass.
+    let released = |cap: bool| {
+        let (mut dem, _) = weak_box(Mechanism::Split2, None);
+        let config = dem.config().with_energy_capped_release(cap);
+        dem.set_config(config);
+        while dem.walls()[5].force.z < 50.0 && dem.time() < 0.01 {
+            dem.step();
+        }
+        let before = dem.contact_energy();
+        let strength = StrengthModel::weibull(3.3, 1.0, 2e-3);
+        let breakage = BreakageConfig {
+            criterion: Criterion::OctahedralShear,
+            mechanism: Mechanism::Split2,
+            interval: 1.0,
+        };
+        let mut layer = CrushingLayer::new(strength, breakage, 1);
+        let found = layer.find_breakages(dem.particles(), &dem);
+        assert!(!found.is_empty());
+        let stored: f64 = found.iter().map(|b| b.stored_energy).sum();
+        rapier_crush::breakage::Crushable::apply_breakages(&mut dem, &found);
+        dem.prepare();
+        (before, stored, dem.contact_energy())
+    };
+    let (before, stored, capped) = released(true);
+    let (_, _, full) = released(false);
+    assert!(
+        stored > 0.0 && stored <= before * (1.0 + 1e-9),
+        "stored {stored} of {before} J"
+    );
+    // With the cap the fragments hold at most what their parents held (plus their
+    // contacts with neighbours, which were part of it); without it, far more.
+    assert!(
+        capped <= 1.5 * before,
+        "capped release stores {capped} J, contacts held {before} J"
+    );
+    assert!(
+        full > 100.0 * before,
+        "the paper's release stores {full} J against {before} J"
+    );
+}

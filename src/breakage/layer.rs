@@ -78,6 +78,9 @@ pub struct Breakage {
     pub strength: f64,
     /// The parent's principal stresses and directions.
     pub principal: PrincipalStress,
+    /// Elastic energy stored in the parent's contacts when it failed (J): 2/5 F_n δ per
+    /// contact (exact for Hertz), half of it for a contact with another particle.
+    pub stored_energy: f64,
     /// The fragments.
     pub fragments: Vec<Fragment>,
 }
@@ -279,6 +282,7 @@ impl CrushingLayer {
         self.register(particles);
         particle_stresses(particles, contacts, &mut self.stress);
         let max_force = self.max_forces(particles, contacts);
+        let energy = stored_energy(particles.len(), contacts);
         let candidates: Vec<usize> =
             only.map_or_else(|| (0..particles.len()).collect(), <[usize]>::to_vec);
         let mut out = Vec::new();
@@ -306,6 +310,7 @@ impl CrushingLayer {
                     strength: g.strength,
                     fragments: self.fragments_of(particles, i, &principal),
                     principal,
+                    stored_energy: energy[i],
                 });
             }
         }
@@ -382,6 +387,23 @@ impl CrushingLayer {
         self.record(time, &found, &ids);
         found.len()
     }
+}
+
+/// The elastic energy stored in each particle's contacts (J): ∫F dδ = 2/5 F_n δ for a
+/// Hertz contact, shared equally between two particles, wholly the particle's at a wall.
+fn stored_energy(n: usize, contacts: &dyn ContactSource) -> Vec<f64> {
+    let mut out = vec![0.0_f64; n];
+    contacts.for_each_contact(&mut |c| {
+        let w = 0.4 * (-c.force.dot(&c.normal)).max(0.0) * c.overlap;
+        match c.partner {
+            crate::contacts::Partner::Particle(j) => {
+                out[c.particle] += 0.5 * w;
+                out[j] += 0.5 * w;
+            }
+            crate::contacts::Partner::Wall(_) => out[c.particle] += w,
+        }
+    });
+    out
 }
 
 /// The largest normal contact force on each particle (N).

@@ -71,6 +71,11 @@ pub struct BreakageSpec {
     /// the overlap at once, as in the paper.
     #[serde(default)]
     pub release_time: f64,
+    /// Scale the sibling force so that the energy of the fragments' initial overlap does
+    /// not exceed the energy the parent stored in its contacts (default false: the
+    /// paper's full overlap force).
+    #[serde(default)]
+    pub energy_cap: bool,
 }
 
 fn default_fragments() -> u32 {
@@ -154,6 +159,8 @@ pub struct OedometerSetup {
     pub breakage: BreakageConfig,
     /// Sibling release time (s).
     pub release_time: f64,
+    /// Energy-capped sibling release.
+    pub energy_cap: bool,
     /// Loading programme.
     pub loading: LoadingSpec,
     /// Extra outputs.
@@ -283,6 +290,7 @@ impl OedometerSpec {
                 interval: b.interval,
             },
             release_time: b.release_time,
+            energy_cap: b.energy_cap,
             loading: *l,
             output: self.output.clone(),
         })

@@ -103,7 +103,9 @@ pub fn run_oedometer(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let loading = setup.loading;
     let seating = SEATING_FRACTION * loading.increment;
-    let config = config.with_fragment_release_time(setup.release_time);
+    let config = config
+        .with_fragment_release_time(setup.release_time)
+        .with_energy_capped_release(setup.energy_cap);
     let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
     let (mut dem, platen, area) = (prepared.dem, prepared.platen, prepared.area);
     let prep_time = started.elapsed().as_secs_f64();

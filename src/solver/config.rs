@@ -35,6 +35,12 @@ pub struct DemConfig {
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
     /// in the paper.
     pub fragment_release_time: f64,
+    /// Energy-capped release: sibling fragments act elastically with only part of their
+    /// initial overlap, chosen so that its elastic energy equals the energy the parent
+    /// stored in its contacts when it failed (after LIGGGHTS-PFM's `fix break/particle`,
+    /// which caps the released overlap energy). Squeezed further, they resist with full
+    /// Hertz stiffness. Off by default (the paper's full overlap force).
+    pub energy_capped_release: bool,
     /// Reorder particles along a Morton curve at each pair-list rebuild, so that
     /// neighbours sit close in memory (as LIGGGHTS' `atom_modify sort`). Indices then
     /// change between steps; stable identities are in `ParticleStore::id`. Default: on.
@@ -51,6 +57,7 @@ impl Default for DemConfig {
             density_scaling: None,
             skin_fraction: 0.1,
             fragment_release_time: 0.0,
+            energy_capped_release: false,
             spatial_sort: true,
         }
     }
@@ -85,6 +92,11 @@ impl DemConfig {
     /// Sets the fragment release time (s).
     pub fn with_fragment_release_time(mut self, t: f64) -> Self {
         self.fragment_release_time = t;
+        self
+    }
+    /// Enables or disables the energy-capped fragment release.
+    pub fn with_energy_capped_release(mut self, on: bool) -> Self {
+        self.energy_capped_release = on;
         self
     }
     /// Enables or disables spatial reordering of the particles.

@@ -317,6 +317,46 @@ impl DemSolver {
         pairs + walls
     }
 
+    /// The overlap allowance δ_a of a new family of fragments: sibling pairs act with
+    /// min(δ₀, δ_a) of their initial overlap δ₀, where δ_a makes the Hertz energy of the
+    /// family equal to `energy` (J), the energy its parent stored in its contacts.
+    /// Infinite when the full overlaps store no more than that.
+    fn sibling_allowance(&self, family: std::ops::Range<usize>, energy: f64) -> f64 {
+        let p = &self.particles;
+        let nm = self.materials.len();
+        let mut pairs = Vec::new();
+        for i in family.clone() {
+            for j in i + 1..family.end {
+                let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm();
+                if overlap > 0.0 {
+                    let e = self.pair_moduli[p.material[i] * nm + p.material[j]].young;
+                    pairs.push((e, effective_radius(p.radius[i], p.radius[j]), overlap));
+                }
+            }
+        }
+        let stored = |a: f64| -> f64 {
+            pairs
+                .iter()
+                .map(|&(e, r, d)| hertz::elastic_energy(e, r, d.min(a)))
+                .sum()
+        };
+        let full = pairs.iter().map(|p| p.2).fold(0.0_f64, f64::max);
+        if stored(full) <= energy {
+            return f64::INFINITY;
+        }
+        // stored(a) grows monotonically from 0 at a = 0 to stored(full).
+        let (mut lo, mut hi) = (0.0, full);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if stored(mid) < energy {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
     /// Gravitational potential energy −Σ m g·x with true masses (J).
     pub fn gravity_energy(&self) -> f64 {
         let p = &self.particles;
@@ -496,6 +536,7 @@ impl DemSolver {
             friction: self.config.particle_friction,
             time: self.time,
             release: self.config.fragment_release_time,
+            siblings: self.config.fragment_release_time > 0.0 || self.config.energy_capped_release,
         }
     }
 
@@ -620,6 +661,9 @@ struct PairContext<'a> {
     /// Current time (s) and the fragment release time (s), see [`DemConfig`].
     time: f64,
     release: f64,
+    /// Whether sibling fragments interact differently at all (a ramp or an energy cap);
+    /// when not, the kernel never reads the family arrays.
+    siblings: bool,
 }
 
 impl PairContext<'_> {
@@ -652,7 +696,10 @@ impl PairContext<'_> {
         }
         let dist = dist2.sqrt();
         let n = d / dist;
-        let overlap = reach - dist;
+        let overlap = reach - dist - self.sibling_reference(i, j);
+        if overlap <= 0.0 {
+            return None;
+        }
         let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
         let v_rel = (p.velocity[j] - p.angular_velocity[j].cross(&n) * lj)
             - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
@@ -673,19 +720,35 @@ impl PairContext<'_> {
         })
     }
 
-    /// The factor on the force between two fragments of the same parent: it ramps
-    /// from 0 to 1 over the release time after their birth, so that their initial
-    /// overlap is released gradually instead of as a pressure spike. 1 otherwise.
+    /// Whether i and j are fragments of the same parent, when siblings are treated
+    /// apart at all.
+    #[inline]
+    fn siblings(&self, i: usize, j: usize) -> bool {
+        let p = self.p;
+        self.siblings && p.family[i] == p.family[j] && p.family[i] != crate::particles::NO_FAMILY
+    }
+
+    /// The part of a sibling pair's overlap that does not act (m): their initial overlap
+    /// in excess of the family's allowance (energy-capped release). 0 for other pairs.
+    #[inline]
+    fn sibling_reference(&self, i: usize, j: usize) -> f64 {
+        if !self.siblings(i, j) {
+            return 0.0;
+        }
+        let p = self.p;
+        let initial = p.radius[i] + p.radius[j] - (p.birth_offset[i] - p.birth_offset[j]).norm();
+        (initial - p.sibling_allowance[i]).max(0.0)
+    }
+
+    /// The factor on the force between two fragments of the same parent: a ramp from 0
+    /// to 1 over the release time after their birth, so that their initial overlap is
+    /// released gradually instead of as a pressure spike. 1 for any other pair.
     #[inline]
     fn sibling_scale(&self, i: usize, j: usize) -> f64 {
-        let p = self.p;
-        if self.release <= 0.0
-            || p.family[i] != p.family[j]
-            || p.family[i] == crate::particles::NO_FAMILY
-        {
+        if self.release <= 0.0 || !self.siblings(i, j) {
             return 1.0;
         }
-        ((self.time - p.birth[i]) / self.release).clamp(0.0, 1.0)
+        ((self.time - self.p.birth[i]) / self.release).clamp(0.0, 1.0)
     }
 }
 
@@ -791,7 +854,20 @@ impl crate::breakage::Crushable for DemSolver {
 
     fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
         self.dirty = true;
-        self.particles.apply_breakages(breakages, self.time)
+        let first_new = self.particles.len() - breakages.len();
+        let ids = self.particles.apply_breakages(breakages, self.time);
+        if self.config.energy_capped_release {
+            let mut k = first_new;
+            for (b, new) in breakages.iter().zip(&ids) {
+                let family = k..k + new.len();
+                let allowance = self.sibling_allowance(family.clone(), b.stored_energy);
+                for i in family {
+                    self.particles.sibling_allowance[i] = allowance;
+                }
+                k += new.len();
+            }
+        }
+        ids
     }
 }
 

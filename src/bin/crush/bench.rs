@@ -327,9 +327,10 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
     let sigma0 = loaded.walls()[platen].force.z / area;
     println!("\npressure spike: 10 grains broken at once at σ = {:.2} MPa, then 3 ms with the platen held", sigma0 / 1e6);
     println!(
-        "{:<10} {:>10} {:>12} {:>12} {:>14} {:>14} {:>10}",
+        "{:<10} {:>10} {:>6} {:>12} {:>12} {:>14} {:>14} {:>10}",
         "fragments",
         "release s",
+        "cap",
         "peak σ/σ0",
         "final σ/σ0",
         "peak KE (J)",
@@ -343,14 +344,26 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
         Some(Mechanism::Trilateral3),
         Some(Mechanism::Quadrilateral4),
     ] {
-        let releases: &[f64] = if mechanism.is_some() {
-            &[0.0, 2e-5, 1e-4, 5e-4]
+        // (release time, energy cap)
+        let releases: &[(f64, bool)] = if mechanism.is_some() {
+            &[
+                (0.0, false),
+                (2e-5, false),
+                (1e-4, false),
+                (5e-4, false),
+                (0.0, true),
+                (5e-4, true),
+            ]
         } else {
-            &[0.0]
+            &[(0.0, false)]
         };
-        for &release in releases {
+        for &(release, cap) in releases {
             let mut dem = loaded.clone();
-            dem.set_config(dem.config().with_fragment_release_time(release));
+            dem.set_config(
+                dem.config()
+                    .with_fragment_release_time(release)
+                    .with_energy_capped_release(cap),
+            );
             dem.prepare();
             if let Some(mechanism) = mechanism {
                 let config = BreakageConfig {
@@ -392,9 +405,10 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
             dem.check_finite().map_err(anyhow::Error::msg)?;
             dem.check_contained().map_err(anyhow::Error::msg)?;
             println!(
-                "{:<10} {:>10.1e} {:>12.3} {:>12.3} {:>14.3e} {:>14.4} {:>10.2}",
+                "{:<10} {:>10.1e} {:>6} {:>12.3} {:>12.3} {:>14.3e} {:>14.4} {:>10.2}",
                 mechanism.map_or("none".to_string(), |m| m.count().to_string()),
                 release,
+                if cap { "yes" } else { "no" },
                 peak_sigma / sigma0,
                 dem.walls()[platen].force.z / area / sigma0,
                 peak_ke,
