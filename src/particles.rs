@@ -192,11 +192,6 @@ impl ParticleStore {
         apply(&mut self.sibling_allowance, order);
     }
 
-    /// Index of the particle with stable id `id`, if present (O(n)).
-    pub fn index_of(&self, id: u64) -> Option<usize> {
-        self.id.iter().position(|&x| x == id)
-    }
-
     /// Inertial mass of particle `i`: true mass times the density-scaling factor (kg).
     #[inline]
     pub fn inertial_mass(&self, i: usize) -> f64 {

@@ -125,6 +125,28 @@ mod tests {
     }
 
     #[test]
+    fn largest_sibling_overlaps_match_the_geometry() {
+        // Two fragments: 2 r_f − 2 (r − r_f) with r_f = 2^{-1/3} r.
+        let rf = 2f64.powf(-1.0 / 3.0);
+        assert!((Mechanism::Split2.max_overlap_fraction() - (4.0 * rf - 2.0)).abs() < 1e-14);
+        // Three: neighbours at √3 (r − r_f); four: at √2 (r − r_f).
+        let rf3 = 3f64.powf(-1.0 / 3.0);
+        assert!(
+            (Mechanism::Trilateral3.max_overlap_fraction()
+                - (2.0 * rf3 - 3f64.sqrt() * (1.0 - rf3)))
+                .abs()
+                < 1e-14
+        );
+        let rf4 = 4f64.powf(-1.0 / 3.0);
+        assert!(
+            (Mechanism::Quadrilateral4.max_overlap_fraction()
+                - (2.0 * rf4 - 2f64.sqrt() * (1.0 - rf4)))
+                .abs()
+                < 1e-14
+        );
+    }
+
+    #[test]
     fn fragments_align_with_principal_axes() {
         let p = tilted();
         let x = Mechanism::Split2.offsets(1.0, &p);
