@@ -35,11 +35,13 @@ pub mod strength;
 pub mod stress;
 pub mod walls;
 
+pub use breakage::{BreakageConfig, Criterion, Crushable, CrushingLayer, Mechanism};
 pub use contact_law::{ContactLaw, Damping};
 pub use contacts::{ContactRecord, ContactSource, Partner};
 pub use material::{Material, WallMaterial};
 pub use math::{Matrix, Real, Vector};
 pub use particles::{ParticleStore, Sphere};
 pub use solver::{DemConfig, DemSolver, TimeStep};
+pub use strength::StrengthModel;
 pub use stress::PrincipalStress;
 pub use walls::{Wall, WallShape};
