@@ -31,8 +31,10 @@ pub fn sample_diameters<R: Rng>(spec: &SampleSpec, rng: &mut R) -> Vec<f64> {
         (None, Some(g)) => {
             let sigma = g.cu.ln() / (0.253_347 + 1.281_552);
             let mu = g.d50.ln() - 3.0 * sigma * sigma;
-            let normal =
-                Normal::new(mu, sigma).unwrap_or_else(|_| Normal::new(mu, 1e-9).expect("finite"));
+            // Validation guarantees cu > 1 and d50 > 0, hence a finite μ and σ > 0.
+            let Ok(normal) = Normal::new(mu, sigma) else {
+                return vec![g.d50; spec.count];
+            };
             let mut out = Vec::with_capacity(spec.count);
             while out.len() < spec.count {
                 let d = normal.sample(rng).exp();
