@@ -178,16 +178,22 @@ fn contacts(dem: &DemSolver) -> usize {
     n
 }
 
-fn figure(
+/// Runs `run` on `dem` as one timed window and reports it; the state must stay finite.
+fn timed(
     case: &str,
     phase: &str,
     threads: usize,
-    dem: &DemSolver,
-    steps: u64,
-    wall_s: f64,
-    builds0: usize,
-) -> Figure {
-    Figure {
+    dem: &mut DemSolver,
+    run: impl FnOnce(&mut DemSolver) -> Result<()>,
+) -> Result<Figure> {
+    dem.prepare();
+    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
+    let start = Instant::now();
+    run(dem)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    dem.check_finite().map_err(anyhow::Error::msg)?;
+    let steps = dem.steps() - s0;
+    Ok(Figure {
         case: case.into(),
         phase: phase.into(),
         threads,
@@ -198,8 +204,8 @@ fn figure(
         dt: dem.dt(),
         contacts: contacts(dem),
         candidates: dem.candidate_pairs(),
-        list_builds: dem.neighbor_stats().1 - builds0,
-    }
+        list_builds: dem.neighbor_stats().1 - b0,
+    })
 }
 
 fn oedometer_walls(dem: &mut DemSolver) {
@@ -473,57 +479,41 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
     let platen = add_platen(&mut dem, 50e-6);
     dem.prepare();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
-    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
-    let start = Instant::now();
-    for target in [0.1e6, 1e6, 5e6, 10e6] {
-        let mut converged = false;
-        for _ in 0..150 {
-            let z0 = platen_z(&dem, platen);
-            for _ in 0..2000 {
-                servo(&mut dem, platen, target * area);
-                dem.step();
+    let compress = timed("oedo620", "servo 0.1→10 MPa", threads, &mut dem, |dem| {
+        for target in [0.1e6, 1e6, 5e6, 10e6] {
+            let mut converged = false;
+            for _ in 0..150 {
+                let z0 = platen_z(dem, platen);
+                for _ in 0..2000 {
+                    servo(dem, platen, target * area);
+                    dem.step();
+                }
+                let sigma = dem.walls()[platen].force.z / area;
+                if (sigma / target - 1.0).abs() < 0.005 && (platen_z(dem, platen) - z0).abs() < 2e-8
+                {
+                    converged = true;
+                    break;
+                }
             }
-            let sigma = dem.walls()[platen].force.z / area;
-            if (sigma / target - 1.0).abs() < 0.005 && (platen_z(&dem, platen) - z0).abs() < 2e-8 {
-                converged = true;
-                break;
+            if !converged {
+                bail!("oedo620: the servo did not settle at {target:.1e} Pa");
             }
+            let h = platen_z(dem, platen);
+            let e = area * h / dem.particles().solid_volume() - 1.0;
+            eprintln!(
+                "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
+                dem.walls()[platen].force.z / area / 1e6
+            );
         }
-        if !converged {
-            bail!("oedo620: the servo did not settle at {target:.1e} Pa");
-        }
-        let h = platen_z(&dem, platen);
-        let e = area * h / dem.particles().solid_volume() - 1.0;
-        eprintln!(
-            "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
-            dem.walls()[platen].force.z / area / 1e6
-        );
-    }
-    let compress = figure(
-        "oedo620",
-        "servo 0.1→10 MPa",
-        threads,
-        &dem,
-        dem.steps() - s0,
-        start.elapsed().as_secs_f64(),
-        b0,
-    );
+        Ok(())
+    })?;
     dem.walls_mut()[platen].velocity = Vector::zeros();
-    let (s1, b1) = (dem.steps(), dem.neighbor_stats().1);
-    let start = Instant::now();
-    for _ in 0..20_000 {
-        dem.step();
-    }
-    let held = figure(
-        "oedo620",
-        "hold at 10 MPa",
-        threads,
-        &dem,
-        dem.steps() - s1,
-        start.elapsed().as_secs_f64(),
-        b1,
-    );
-    dem.check_finite().map_err(anyhow::Error::msg)?;
+    let held = timed("oedo620", "hold at 10 MPa", threads, &mut dem, |dem| {
+        for _ in 0..20_000 {
+            dem.step();
+        }
+        Ok(())
+    })?;
     Ok(vec![compress, held])
 }
 
@@ -583,23 +573,12 @@ fn expand_poly20k() -> Result<DemSolver> {
 }
 
 fn hold(mut dem: DemSolver, case: &str, phase: &str, steps: u64, threads: usize) -> Result<Figure> {
-    dem.prepare();
-    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
-    let start = Instant::now();
-    for _ in 0..steps {
-        dem.step();
-    }
-    let f = figure(
-        case,
-        phase,
-        threads,
-        &dem,
-        dem.steps() - s0,
-        start.elapsed().as_secs_f64(),
-        b0,
-    );
-    dem.check_finite().map_err(anyhow::Error::msg)?;
-    Ok(f)
+    timed(case, phase, threads, &mut dem, |dem| {
+        for _ in 0..steps {
+            dem.step();
+        }
+        Ok(())
+    })
 }
 
 /// The peers' `in.bench20k`: the shared packing, gravity, a servo platen 1 µm above the
@@ -639,22 +618,17 @@ fn peer_20k(path: &std::path::Path) -> Result<DemSolver> {
 fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure> {
     let platen = dem.walls().len() - 1;
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
-    dem.prepare();
-    let (s0, b0) = (dem.steps(), dem.neighbor_stats().1);
-    let start = Instant::now();
-    for _ in 0..steps {
-        servo(&mut dem, platen, 10e6 * area);
-        dem.step();
-    }
-    let f = figure(
+    timed(
         "peer20k",
         "gravity bed + servo platen",
         threads,
-        &dem,
-        dem.steps() - s0,
-        start.elapsed().as_secs_f64(),
-        b0,
-    );
-    dem.check_finite().map_err(anyhow::Error::msg)?;
-    Ok(f)
+        &mut dem,
+        |dem| {
+            for _ in 0..steps {
+                servo(dem, platen, 10e6 * area);
+                dem.step();
+            }
+            Ok(())
+        },
+    )
 }
