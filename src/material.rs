@@ -77,7 +77,7 @@ impl Material {
 }
 
 /// The material of a wall: either perfectly rigid or elastic.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum WallMaterial {
     /// A wall that does not deform: E* and G* come from the particle alone.
     Rigid,
@@ -103,7 +103,7 @@ impl WallMaterial {
 
 /// Effective elastic constants of one contact: 1/E* = Σ (1 − ν²)/E and
 /// 1/G* = Σ 2(2 − ν)(1 + ν)/E over the two bodies.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EffectiveModuli {
     /// Effective Young's modulus E* (Pa).
     pub young: f64,

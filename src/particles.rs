@@ -3,6 +3,7 @@
 
 use crate::material::Material;
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// Index of a material in a scene's material table.
 pub type MaterialId = usize;
@@ -43,7 +44,7 @@ impl Sphere {
 /// Masses are true masses, from the material density; `mass_scale` ≥ 1 multiplies the
 /// *inertial* mass and moment of inertia only (PFC-style density scaling), so gravity,
 /// mass balance and momentum bookkeeping stay physical.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ParticleStore {
     /// Centres (m).
     pub position: Vec<Vector>,

@@ -76,3 +76,85 @@ fn a_small_crushing_run_writes_the_contract_files() {
         .ends_with(".vtk")));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Strips what legitimately differs between two runs of the same scenario: wall-clock
+/// times.
+fn physics_of(
+    mut s: rapier_crush::scene::OedometerSummary,
+) -> rapier_crush::scene::OedometerSummary {
+    s.wall_time = [0.0; 2];
+    for st in &mut s.stages {
+        st.wall_time = 0.0;
+    }
+    s
+}
+
+#[test]
+fn a_resumed_run_gives_the_results_of_an_uninterrupted_one() {
+    use rapier_crush::scene::OedometerRun;
+    let s = Scenario::from_json(SMALL).unwrap();
+    let Kind::Oedometer(spec) = &s.kind else {
+        panic!("not an oedometer")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let base = std::env::temp_dir().join(format!("crush-resume-{}", std::process::id()));
+    let (whole, split) = (base.join("whole"), base.join("split"));
+    std::fs::create_dir_all(&whole).unwrap();
+    std::fs::create_dir_all(&split).unwrap();
+    let prepare = || {
+        OedometerRun::prepare(
+            &setup,
+            s.common.dem_config(),
+            s.common.friction.wall,
+            s.common.seed,
+            false,
+        )
+        .unwrap()
+    };
+
+    let mut uninterrupted = prepare();
+    let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
+    assert!(reference.complete);
+
+    // Stop after two levels, as if killed, and leave a stray row of a level that never
+    // reached its checkpoint; then continue from the directory alone.
+    let mut first = prepare();
+    first.run(&split, Some(2), false).unwrap();
+    assert!(!first.summary().complete);
+    drop(first);
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(split.join("compression.csv"))
+        .and_then(|mut f| std::io::Write::write_all(&mut f, b"9,9,9\n"))
+        .unwrap();
+    let mut resumed = OedometerRun::resume(&split).unwrap();
+    assert_eq!(resumed.summary().stages.len(), 2);
+    let continued = resumed.run(&split, None, false).unwrap().clone();
+
+    assert!(reference.stages.iter().any(|st| st.breakages > 0));
+    assert_eq!(physics_of(continued), physics_of(reference.clone()));
+    let (a, b) = (
+        uninterrupted.solver().particles(),
+        resumed.solver().particles(),
+    );
+    assert_eq!(a.position, b.position, "positions must agree bit for bit");
+    assert_eq!(a.velocity, b.velocity);
+    assert_eq!(a.id, b.id);
+    let csv = |d: &std::path::Path| std::fs::read_to_string(d.join("psd.csv")).unwrap();
+    assert_eq!(csv(&whole), csv(&split));
+    let rows = std::fs::read_to_string(split.join("compression.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + reference.stages.len());
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
+fn resuming_without_a_checkpoint_names_the_file() {
+    let dir = std::env::temp_dir().join(format!("crush-no-checkpoint-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let err = match rapier_crush::scene::OedometerRun::resume(&dir) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("resumed from nothing"),
+    };
+    assert!(err.contains("checkpoint.cbor"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

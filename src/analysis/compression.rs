@@ -1,7 +1,7 @@
 //! The compression line: voids ratio, yield stress, the compression index on e–log₁₀σ and
 //! the slope on log₁₀e–log₁₀σ over the post-yield linear range (paper eqs 22–25).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Voids ratio e = V_total / V_solid − 1 = A H / V_s − 1 for a cell of cross-section
 /// `area` (m²), sample height `height` (m) and solid volume `solid` (m³).
@@ -10,7 +10,7 @@ pub fn voids_ratio(area: f64, height: f64, solid: f64) -> f64 {
 }
 
 /// A straight-line fit y = a + b x.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LineFit {
     /// Intercept a.
     pub intercept: f64,
@@ -57,7 +57,7 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
 }
 
 /// What the compression line says, over the post-yield linear range.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CompressionAnalysis {
     /// Yield stress (Pa): where e leaves its elastic line by more than [`YIELD_DEPARTURE`].
     pub yield_stress: Option<f64>,

@@ -4,13 +4,13 @@
 
 use crate::contacts::{ContactSource, Partner};
 use crate::particles::ParticleStore;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Two diameters within this relative difference count as the same size.
 const SAME_SIZE: f64 = 0.01;
 
 /// Contacts of one size rank.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RankContacts {
     /// The rank's diameter (m).
     pub diameter: f64,
@@ -23,7 +23,7 @@ pub struct RankContacts {
 }
 
 /// Contact statistics of a packing.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactStatistics {
     /// Particle–particle contacts.
     pub contacts: usize,

@@ -2,7 +2,7 @@
 //! fractal dimension D of N(L > d) ∝ d^−D (paper eq. 9, Figs 18–22).
 
 use super::compression::fit_line;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Percent passing by mass at each sieve size (m): 100 × mass of particles with
 /// d ≤ size / total mass.
@@ -31,7 +31,7 @@ pub fn standard_sieves(d_max: f64) -> Vec<f64> {
 }
 
 /// Particles grouped into size ranks: sizes within 1 % of each other form one rank.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SizeRank {
     /// The rank's diameter (m).
     pub diameter: f64,
@@ -57,7 +57,7 @@ pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
 }
 
 /// A fractal-dimension fit.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FractalFit {
     /// D in N(L > d) ∝ d^−D.
     pub dimension: f64,

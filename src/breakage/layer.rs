@@ -11,7 +11,7 @@ use crate::strength::StrengthModel;
 use crate::stress::{particle_stresses, PrincipalStress};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the crushing layer needs from a solver: its particles, its contacts, its clock,
 /// and a way to swap broken particles for fragments.
@@ -26,7 +26,7 @@ pub trait Crushable: ContactSource {
 }
 
 /// Settings of the breakage pass.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BreakageConfig {
     /// The stress measure compared with strength.
     pub criterion: Criterion,
@@ -86,7 +86,7 @@ pub struct Breakage {
 }
 
 /// One entry of the breakage log.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BreakageEvent {
     /// Simulated time of the pass (s).
     pub time: f64,
@@ -108,7 +108,7 @@ pub struct BreakageEvent {
     pub fragments: Vec<u64>,
 }
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Grain {
     strength: f64,
     generation: u32,
@@ -123,7 +123,7 @@ struct Grain {
 /// let layer = CrushingLayer::new(StrengthModel::weibull(3.3, 37.5e6, 2e-3), BreakageConfig::default(), 7);
 /// assert!(layer.events().is_empty());
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CrushingLayer {
     strength: StrengthModel,
     config: BreakageConfig,

@@ -3,9 +3,10 @@
 
 use crate::math::Vector;
 use crate::stress::PrincipalStress;
+use serde::{Deserialize, Serialize};
 
 /// Number of fragments and their arrangement.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Mechanism {
     /// Two fragments on the minor principal axis (Fig. 4).
     Split2,

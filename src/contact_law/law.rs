@@ -3,6 +3,7 @@
 use super::damping::Damping;
 use super::mindlin;
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// 2√(5/6): the prefactor of the Tsuji/LIGGGHTS dashpot 2√(5/6) β √(S m*).
 const DASHPOT_PREFACTOR: f64 = 2.0 * 0.912_870_929_175_276_9;
@@ -36,7 +37,7 @@ pub struct ContactForce {
 /// Hertz normal force, Mindlin tangential spring with Coulomb cap, and optional viscous
 /// dashpots. Stateless apart from the calibrated dashpot ratio: the tangential history
 /// belongs to the caller, which keeps it exactly as long as the contact lasts.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactLaw {
     /// Viscous dashpot ratio β (0 without viscous damping).
     beta: f64,

@@ -13,6 +13,7 @@ pub use table::Table;
 pub use vtk::ParticleFrame;
 
 use crate::scene::SceneError;
+use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::Path;
 
@@ -27,6 +28,32 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), SceneError
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text + "\n").map_err(io_err)?;
     std::fs::rename(&tmp, path).map_err(io_err)
+}
+
+/// Writes `value` as CBOR to `path`, atomically like [`write_json`]. CBOR is binary and
+/// keeps every f64 exactly, infinities and NaN included, which JSON cannot.
+pub fn write_cbor<T: Serialize>(path: &Path, value: &T) -> Result<(), SceneError> {
+    let io_err = |source| SceneError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let tmp = path.with_extension("cbor.tmp");
+    let file = std::fs::File::create(&tmp).map_err(io_err)?;
+    let mut out = std::io::BufWriter::new(file);
+    ciborium::into_writer(value, &mut out).map_err(|e| io_err(std::io::Error::other(e)))?;
+    std::io::Write::flush(&mut out).map_err(io_err)?;
+    drop(out);
+    std::fs::rename(&tmp, path).map_err(io_err)
+}
+
+/// Reads a value written by [`write_cbor`].
+pub fn read_cbor<T: DeserializeOwned>(path: &Path) -> Result<T, SceneError> {
+    let fail = |reason: String| SceneError::Checkpoint {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    ciborium::from_reader(std::io::BufReader::new(file)).map_err(|e| fail(e.to_string()))
 }
 
 /// Creates the run directory (and its parents).

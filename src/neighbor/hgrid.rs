@@ -8,6 +8,7 @@
 //! spheres never scan fine cells.
 
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -42,7 +43,7 @@ struct Level {
 }
 
 /// Statistics of the last pair search, used to compare neighbour-search strategies.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SearchStats {
     /// Number of levels used.
     pub levels: usize,

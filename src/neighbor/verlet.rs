@@ -7,9 +7,10 @@
 
 use super::hgrid::{self, SearchStats};
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// Candidate contact pairs and their tangential history.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PairList {
     /// Candidate pairs (i, j), i < j, sorted.
     pub pairs: Vec<[u32; 2]>,

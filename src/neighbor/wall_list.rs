@@ -5,9 +5,10 @@
 use crate::math::Vector;
 use crate::particles::ParticleStore;
 use crate::walls::Wall;
+use serde::{Deserialize, Serialize};
 
 /// Particles near each wall, with the tangential history of their contacts.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct WallList {
     /// Candidates (particle, wall), sorted by particle then wall.
     pub entries: Vec<[u32; 2]>,

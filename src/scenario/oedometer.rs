@@ -121,6 +121,15 @@ pub struct OutputSpec {
     pub vtk_stresses: Vec<f64>,
 }
 
+impl OutputSpec {
+    /// Whether a ParaView frame is asked for at the level `target` (Pa).
+    pub fn wants_frame(&self, target: f64) -> bool {
+        self.vtk_stresses
+            .iter()
+            .any(|s| (s / target - 1.0).abs() < 1e-6)
+    }
+}
+
 /// The fields specific to an oedometer scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OedometerSpec {
@@ -143,7 +152,7 @@ pub struct OedometerSpec {
 }
 
 /// A validated oedometer scenario.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct OedometerSetup {
     /// Material table.
     pub materials: Vec<Material>,

@@ -9,6 +9,14 @@ pub enum SceneError {
     /// the stiffness and speeds present, or the input was unphysical.
     #[error("numerical instability: {0}")]
     Unstable(String),
+    /// A checkpoint could not be read back.
+    #[error("cannot resume from {path}: {reason}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

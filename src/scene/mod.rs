@@ -9,7 +9,7 @@ mod single_particle;
 
 pub use error::SceneError;
 pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, WallOutcome};
-pub use oedometer::{run_oedometer, OedometerSummary, Stage};
+pub use oedometer::{run_oedometer, OedometerRun, OedometerSummary, Stage, CHECKPOINT_FILE};
 pub use platen::PlatenServo;
 pub use preparation::{
     expand_radii, platen_height, prepare_oedometer, sample_diameters, PreparedSample,

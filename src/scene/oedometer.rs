@@ -14,7 +14,7 @@ use crate::io::Table;
 use crate::scenario::OedometerSetup;
 use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
@@ -27,7 +27,7 @@ const MAX_PASSES_PER_LEVEL: u32 = 400;
 const CHECK_INTERVAL: u64 = 2000;
 
 /// One recorded stress level.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Stage {
     /// Target vertical stress (Pa).
     pub target_stress: f64,
@@ -47,6 +47,9 @@ pub struct Stage {
     pub time_step: f64,
     /// Whether the level settled (stress held, no breakage in the last pass).
     pub converged: bool,
+    /// The deepest particle–wall overlap δ/r seen at any step of the level: a check that
+    /// fragments released against a platen stay well short of its surface.
+    pub deepest_wall_overlap: f64,
     /// Wall-clock time since the start of loading (s).
     pub wall_time: f64,
     /// Fractal dimension of the grading (eq. 9), once it can be fitted.
@@ -58,7 +61,7 @@ pub struct Stage {
 }
 
 /// Everything an oedometer run produces (`summary.json`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OedometerSummary {
     /// Voids ratio after preparation, at the seating stress.
     pub initial_voids_ratio: f64,
@@ -88,9 +91,237 @@ fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
     t
 }
 
-/// Runs the oedometer, writing `compression.csv`, `psd.csv` and `summary.json` (rewritten
-/// after every level, so an interrupted run keeps what it has) and ParaView frames into
-/// `dir`. `progress` prints a line per level to standard error.
+/// The checkpoint file in a run directory.
+pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
+/// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
+const CHECKPOINT_VERSION: u32 = 1;
+
+const COMPRESSION_COLUMNS: [&str; 13] = [
+    "vertical_stress",
+    "voids_ratio",
+    "particles",
+    "target_stress",
+    "breakages",
+    "time",
+    "steps",
+    "time_step",
+    "converged",
+    "fractal_dimension",
+    "same_size_fraction",
+    "deepest_wall_overlap",
+    "wall_time",
+];
+
+/// An oedometer run between levels: the complete state of the solver, the crushing
+/// layer (with its random stream) and the servo, and everything recorded so far. It is
+/// written to [`CHECKPOINT_FILE`] after every level, in CBOR (binary, exact for every
+/// f64 including infinities), so that [`OedometerRun::resume`] continues an interrupted
+/// run bit for bit as if it had never stopped.
+#[derive(Serialize, Deserialize)]
+pub struct OedometerRun {
+    version: u32,
+    setup: OedometerSetup,
+    seed: u64,
+    dem: DemSolver,
+    layer: CrushingLayer,
+    servo: PlatenServo,
+    platen: usize,
+    /// Cross-section of the cell (m²).
+    area: f64,
+    /// Solid volume of the sample (m³).
+    solid: f64,
+    /// Initial total mass (kg).
+    mass0: f64,
+    /// Sieve sizes of the gradings (m).
+    sieves: Vec<f64>,
+    summary: OedometerSummary,
+    /// Percent passing at each recorded level, with its vertical stress (Pa).
+    gradings: Vec<(f64, Vec<f64>)>,
+}
+
+impl OedometerRun {
+    /// Prepares the sample (radius expansion and seating, see [`prepare_oedometer`])
+    /// and sets up the crushing layer; no level is loaded yet.
+    pub fn prepare(
+        setup: &OedometerSetup,
+        config: DemConfig,
+        wall_friction: f64,
+        seed: u64,
+        progress: bool,
+    ) -> Result<Self, SceneError> {
+        let started = Instant::now();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let seating = SEATING_FRACTION * setup.loading.increment;
+        let config = config
+            .with_fragment_release_time(setup.release_time)
+            .with_energy_capped_release(setup.energy_cap);
+        let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
+        let (dem, platen, area) = (prepared.dem, prepared.platen, prepared.area);
+        let prep_time = started.elapsed().as_secs_f64();
+        let solid = dem.particles().solid_volume();
+        let initial_particles = dem.particles().len();
+        let e0 = voids_ratio(area, platen_height(&dem, platen), solid);
+        if progress {
+            eprintln!(
+                "prepared {initial_particles} particles in {prep_time:.1} s: e0 = {e0:.4} at {:.3} MPa",
+                seating / 1e6
+            );
+        }
+        let mut layer =
+            CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
+        layer.register(dem.particles());
+        layer.restart_clock(dem.time());
+        let d_max = setup
+            .sample
+            .diameter
+            .or(setup.sample.grading.map(|g| g.d_max))
+            .unwrap_or(2e-3);
+        Ok(Self {
+            version: CHECKPOINT_VERSION,
+            setup: setup.clone(),
+            seed,
+            mass0: dem.particles().total_mass(),
+            servo: PlatenServo::new(
+                setup.loading.max_platen_speed,
+                0.2 * setup.loading.increment,
+            ),
+            dem,
+            layer,
+            platen,
+            area,
+            solid,
+            sieves: standard_sieves(d_max),
+            summary: OedometerSummary {
+                initial_voids_ratio: e0,
+                seating_stress: seating,
+                compression: analyse_compression(&[], &[]),
+                stages: Vec::new(),
+                mass_error: 0.0,
+                initial_particles,
+                wall_time: [prep_time, 0.0],
+                complete: false,
+            },
+            gradings: Vec::new(),
+        })
+    }
+
+    /// Reads the checkpoint of an interrupted run from `dir`.
+    pub fn resume(dir: &Path) -> Result<Self, SceneError> {
+        let path = dir.join(CHECKPOINT_FILE);
+        let run: Self = crate::io::read_cbor(&path)?;
+        if run.version != CHECKPOINT_VERSION {
+            return Err(SceneError::Checkpoint {
+                path: path.display().to_string(),
+                reason: format!(
+                    "format version {} is not the supported {CHECKPOINT_VERSION}",
+                    run.version
+                ),
+            });
+        }
+        Ok(run)
+    }
+
+    /// The scenario being run.
+    pub fn setup(&self) -> &OedometerSetup {
+        &self.setup
+    }
+
+    /// The seed of the run.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// What has been recorded so far.
+    pub fn summary(&self) -> &OedometerSummary {
+        &self.summary
+    }
+
+    /// The solver, in its state after the last recorded level.
+    pub fn solver(&self) -> &DemSolver {
+        &self.dem
+    }
+
+    /// Loads up to `max_levels` further levels (all remaining ones if `None`), writing
+    /// the run directory's files and the checkpoint after each. `compression.csv` and
+    /// `psd.csv` are rewritten from the recorded levels first, so that rows of a level
+    /// that was interrupted before its checkpoint never survive. Returns the summary.
+    pub fn run(
+        &mut self,
+        dir: &Path,
+        max_levels: Option<usize>,
+        progress: bool,
+    ) -> Result<&OedometerSummary, SceneError> {
+        let (mut compression, mut psd) = self.rewrite_tables(dir)?;
+        let loading = self.setup.loading;
+        let all = targets(loading.increment, loading.max_stress, loading.unload);
+        let first = self.summary.stages.len();
+        let last = max_levels.map_or(all.len(), |n| (first + n).min(all.len()));
+        let clock = Instant::now();
+        let wall_before = self.summary.wall_time[1];
+        for (level, &target) in all.iter().enumerate().take(last).skip(first) {
+            let held = hold_level(
+                &mut self.dem,
+                &mut self.layer,
+                &mut self.servo,
+                self.platen,
+                self.area,
+                target,
+                loading.stress_tolerance,
+            )?;
+            let wall = wall_before + clock.elapsed().as_secs_f64();
+            let stage = record_stage(
+                &self.dem,
+                &self.layer,
+                self.platen,
+                self.area,
+                self.solid,
+                target,
+                held,
+                wall,
+            );
+            let p = self.dem.particles();
+            let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+            let passing = percent_passing(&diameters, &p.mass, &self.sieves);
+            write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
+            #[cfg(feature = "vtk")]
+            if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
+                write_frame(&self.dem, &mut self.layer, dir, target)?;
+            }
+            if progress {
+                let per_level = clock.elapsed().as_secs_f64() / (level + 1 - first) as f64;
+                print_progress(&stage, per_level * (all.len() - level - 1) as f64);
+            }
+            self.gradings.push((stage.vertical_stress, passing));
+            self.summary.stages.push(stage);
+            self.summary.mass_error = (self.dem.particles().total_mass() / self.mass0 - 1.0).abs();
+            self.summary.wall_time[1] = wall;
+            self.summary.complete = level + 1 == all.len();
+            self.summary.compression = loading_analysis(&self.summary.stages);
+            crate::io::write_json(&dir.join("summary.json"), &self.summary)?;
+            #[cfg(feature = "plot")]
+            plots::write_all(dir, &self.summary, &self.sieves, &self.gradings)?;
+            crate::io::write_cbor(&dir.join(CHECKPOINT_FILE), &*self)?;
+        }
+        Ok(&self.summary)
+    }
+
+    /// Recreates the two tables with the rows of the levels recorded so far.
+    fn rewrite_tables(&self, dir: &Path) -> Result<(Table, Table), SceneError> {
+        let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
+        let mut psd = Table::create(
+            &dir.join("psd.csv"),
+            &["vertical_stress", "size", "percent_passing"],
+        )?;
+        for (stage, (_, passing)) in self.summary.stages.iter().zip(&self.gradings) {
+            write_rows(&mut compression, &mut psd, stage, &self.sieves, passing)?;
+        }
+        Ok((compression, psd))
+    }
+}
+
+/// Prepares and runs an oedometer scenario to its last level, writing `compression.csv`,
+/// `psd.csv`, `summary.json`, the plots, ParaView frames and a checkpoint into `dir`
+/// after every level. `progress` prints a line per level to standard error.
 pub fn run_oedometer(
     setup: &OedometerSetup,
     config: DemConfig,
@@ -99,154 +330,53 @@ pub fn run_oedometer(
     dir: &Path,
     progress: bool,
 ) -> Result<OedometerSummary, SceneError> {
-    let started = Instant::now();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let loading = setup.loading;
-    let seating = SEATING_FRACTION * loading.increment;
-    let config = config
-        .with_fragment_release_time(setup.release_time)
-        .with_energy_capped_release(setup.energy_cap);
-    let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
-    let (mut dem, platen, area) = (prepared.dem, prepared.platen, prepared.area);
-    let prep_time = started.elapsed().as_secs_f64();
-    let solid = dem.particles().solid_volume();
-    let mass0 = dem.particles().total_mass();
-    let initial_particles = dem.particles().len();
-    let e0 = voids_ratio(area, platen_height(&dem, platen), solid);
-    if progress {
-        eprintln!(
-            "prepared {initial_particles} particles in {prep_time:.1} s: e0 = {e0:.4} at {:.3} MPa",
-            seating / 1e6
-        );
+    let mut run = OedometerRun::prepare(setup, config, wall_friction, seed, progress)?;
+    run.run(dir, None, progress).cloned()
+}
+
+/// One level's row of `compression.csv` and its rows of `psd.csv`.
+fn write_rows(
+    compression: &mut Table,
+    psd: &mut Table,
+    stage: &Stage,
+    sieves: &[f64],
+    passing: &[f64],
+) -> Result<(), SceneError> {
+    compression.row(&[
+        stage.vertical_stress,
+        stage.voids_ratio,
+        stage.particles as f64,
+        stage.target_stress,
+        stage.breakages as f64,
+        stage.time,
+        stage.steps as f64,
+        stage.time_step,
+        if stage.converged { 1.0 } else { 0.0 },
+        stage.fractal.as_ref().map_or(f64::NAN, |f| f.dimension),
+        stage.same_size_fraction,
+        stage.deepest_wall_overlap,
+        stage.wall_time,
+    ])?;
+    for (size, pass) in sieves.iter().zip(passing) {
+        psd.row(&[stage.vertical_stress, *size, *pass])?;
     }
-    let mut layer =
-        CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
-    layer.register(dem.particles());
-    layer.restart_clock(dem.time());
-    let mut servo = PlatenServo::new(loading.max_platen_speed, 0.2 * loading.increment);
-    let sieves = standard_sieves(
-        setup
-            .sample
-            .diameter
-            .or(setup.sample.grading.map(|g| g.d_max))
-            .unwrap_or(2e-3),
+    Ok(())
+}
+
+/// The progress line of a level: σ, e, particle count and the estimated time left (s).
+fn print_progress(stage: &Stage, left: f64) {
+    eprintln!(
+        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}  {}  elapsed {:.0} s, ~{:.0} s left",
+        stage.vertical_stress / 1e6,
+        stage.voids_ratio,
+        stage.particles,
+        stage.breakages,
+        stage.time_step,
+        stage.deepest_wall_overlap,
+        if stage.converged { "settled" } else { "NOT settled" },
+        stage.wall_time,
+        left
     );
-    let mut compression = Table::create(
-        &dir.join("compression.csv"),
-        &[
-            "vertical_stress",
-            "voids_ratio",
-            "particles",
-            "target_stress",
-            "breakages",
-            "time",
-            "steps",
-            "time_step",
-            "converged",
-            "fractal_dimension",
-            "same_size_fraction",
-            "wall_time",
-        ],
-    )?;
-    let mut psd = Table::create(
-        &dir.join("psd.csv"),
-        &["vertical_stress", "size", "percent_passing"],
-    )?;
-    let mut summary = OedometerSummary {
-        initial_voids_ratio: e0,
-        seating_stress: seating,
-        compression: analyse_compression(&[], &[]),
-        stages: Vec::new(),
-        mass_error: 0.0,
-        initial_particles,
-        wall_time: [prep_time, 0.0],
-        complete: false,
-    };
-    let mut gradings: Vec<(f64, Vec<f64>)> = Vec::new();
-    let loading_start = Instant::now();
-    let all_targets = targets(loading.increment, loading.max_stress, loading.unload);
-    let last = all_targets.len();
-    for (level, &target) in all_targets.iter().enumerate() {
-        let converged = hold_level(
-            &mut dem,
-            &mut layer,
-            &mut servo,
-            platen,
-            area,
-            target,
-            loading.stress_tolerance,
-        )?;
-        let stage = record_stage(
-            &dem,
-            &layer,
-            platen,
-            area,
-            solid,
-            target,
-            converged,
-            loading_start.elapsed().as_secs_f64(),
-        );
-        compression.row(&[
-            stage.vertical_stress,
-            stage.voids_ratio,
-            stage.particles as f64,
-            stage.target_stress,
-            stage.breakages as f64,
-            stage.time,
-            stage.steps as f64,
-            stage.time_step,
-            if converged { 1.0 } else { 0.0 },
-            stage.fractal.as_ref().map_or(f64::NAN, |f| f.dimension),
-            stage.same_size_fraction,
-            stage.wall_time,
-        ])?;
-        let p = dem.particles();
-        let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
-        for (size, pass) in sieves
-            .iter()
-            .zip(percent_passing(&diameters, &p.mass, &sieves))
-        {
-            psd.row(&[stage.vertical_stress, *size, pass])?;
-        }
-        #[cfg(feature = "vtk")]
-        if level == 0
-            || level + 1 == last
-            || setup
-                .output
-                .vtk_stresses
-                .iter()
-                .any(|s| (s / target - 1.0).abs() < 1e-6)
-        {
-            write_frame(&dem, &mut layer, dir, target)?;
-        }
-        gradings.push((
-            stage.vertical_stress,
-            percent_passing(&diameters, &p.mass, &sieves),
-        ));
-        if progress {
-            let elapsed = loading_start.elapsed().as_secs_f64();
-            eprintln!(
-                "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  {}  elapsed {:.0} s, ~{:.0} s left at the mean rate",
-                stage.vertical_stress / 1e6,
-                stage.voids_ratio,
-                stage.particles,
-                stage.breakages,
-                stage.time_step,
-                if converged { "settled" } else { "NOT settled" },
-                elapsed,
-                elapsed / (level + 1) as f64 * (last - level - 1) as f64
-            );
-        }
-        summary.stages.push(stage);
-        summary.mass_error = (dem.particles().total_mass() / mass0 - 1.0).abs();
-        summary.wall_time[1] = loading_start.elapsed().as_secs_f64();
-        summary.complete = level + 1 == last;
-        summary.compression = loading_analysis(&summary.stages);
-        crate::io::write_json(&dir.join("summary.json"), &summary)?;
-        #[cfg(feature = "plot")]
-        plots::write_all(dir, &summary, &sieves, &gradings)?;
-    }
-    Ok(summary)
 }
 
 /// The compression analysis of the loading branch.
@@ -263,9 +393,17 @@ fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
     analyse_compression(&s, &e)
 }
 
+/// How a level was held.
+#[derive(Clone, Copy, Debug)]
+struct Held {
+    /// Settled within [`MAX_PASSES_PER_LEVEL`] passes.
+    converged: bool,
+    /// Deepest wall overlap δ/r at any step.
+    deepest_wall_overlap: f64,
+}
+
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
-/// while the stress is within tolerance and the platen is at rest. Returns whether it
-/// settled within [`MAX_PASSES_PER_LEVEL`] passes.
+/// while the stress is within tolerance and the platen is at rest.
 fn hold_level(
     dem: &mut DemSolver,
     layer: &mut CrushingLayer,
@@ -274,12 +412,14 @@ fn hold_level(
     area: f64,
     target: f64,
     tolerance: f64,
-) -> Result<bool, SceneError> {
+) -> Result<Held, SceneError> {
     let mut passes = 0;
+    let mut deepest = 0.0_f64;
     loop {
         let stress = dem.walls()[platen].force.z / area;
         servo.update(dem, platen, stress, target);
         dem.step();
+        deepest = deepest.max(dem.deepest_wall_overlap());
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
             dem.check_contained().map_err(SceneError::Unstable)?;
@@ -291,11 +431,12 @@ fn hold_level(
         passes += 1;
         let stress = dem.walls()[platen].force.z / area;
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
-        if broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance {
-            return Ok(true);
-        }
-        if passes >= MAX_PASSES_PER_LEVEL {
-            return Ok(false);
+        let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
+        if settled || passes >= MAX_PASSES_PER_LEVEL {
+            return Ok(Held {
+                converged: settled,
+                deepest_wall_overlap: deepest,
+            });
         }
     }
 }
@@ -308,7 +449,7 @@ fn record_stage(
     area: f64,
     solid: f64,
     target: f64,
-    converged: bool,
+    held: Held,
     wall_time: f64,
 ) -> Stage {
     let p = dem.particles();
@@ -323,7 +464,8 @@ fn record_stage(
         time: dem.time(),
         steps: dem.steps(),
         time_step: dem.dt(),
-        converged,
+        converged: held.converged,
+        deepest_wall_overlap: held.deepest_wall_overlap,
         wall_time,
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,

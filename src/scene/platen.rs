@@ -4,12 +4,13 @@
 
 use crate::math::Vector;
 use crate::solver::DemSolver;
+use serde::{Deserialize, Serialize};
 
 /// Time over which the platen may go from rest to full speed (s).
 const RAMP_TIME: f64 = 1e-4;
 
 /// A proportional, acceleration-limited stress servo for a platen moving along −z.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlatenServo {
     /// Speed cap (m/s).
     pub max_speed: f64,

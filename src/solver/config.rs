@@ -3,6 +3,7 @@
 use super::timestep::TimeStep;
 use crate::contact_law::Damping;
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// Configuration of a [`DemSolver`](super::DemSolver), built with chained setters.
 ///
@@ -15,7 +16,7 @@ use crate::math::Vector;
 ///     .with_time_step(TimeStep::Safety(0.2));
 /// assert_eq!(config.particle_friction, 0.5);
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemConfig {
     /// Gravitational acceleration (m/s²). Default: none.
     pub gravity: Vector,

@@ -15,6 +15,7 @@ use crate::math::Vector;
 use crate::neighbor::{PairList, SearchStats, WallList};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
+use serde::{Deserialize, Serialize};
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 512;
@@ -25,7 +26,7 @@ const PARALLEL_MIN_PAIRS: usize = 16_384;
 const PARTICLE_CHUNK: usize = 1024;
 
 /// The result of the last force evaluation for one candidate pair.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 struct PairState {
     /// Force on the first particle (N).
     force: Vector,
@@ -36,7 +37,7 @@ struct PairState {
 }
 
 /// The result of the last force evaluation for one particle–wall candidate.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 struct WallState {
     /// Force on the particle (N).
     force: Vector,
@@ -49,7 +50,7 @@ struct WallState {
 }
 
 /// Force and moment on a particle (N, N m).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 struct Load {
     force: Vector,
     torque: Vector,
@@ -70,7 +71,7 @@ struct Load {
 /// }
 /// assert!(dem.particles().velocity[0].z > 0.99); // elastic rebound
 /// ```
-#[derive(Clone)]
+#[derive(Clone, Serialize, Deserialize)]
 pub struct DemSolver {
     particles: ParticleStore,
     walls: Vec<Wall>,
@@ -283,6 +284,19 @@ impl DemSolver {
             }
         }
         Ok(())
+    }
+
+    /// The deepest particle–wall overlap of the last force evaluation, as a fraction of
+    /// the particle's radius, δ/r (0 when nothing touches a wall). A value near 1 means
+    /// a centre has reached a wall's surface: the contact law is far outside its range.
+    pub fn deepest_wall_overlap(&self) -> f64 {
+        let r = &self.particles.radius;
+        self.walls_near
+            .entries
+            .iter()
+            .zip(&self.wall_state)
+            .map(|(&[i, _], s)| s.overlap / r[i as usize])
+            .fold(0.0, f64::max)
     }
 
     /// Elastic energy stored in all normal contacts, Σ (8/15) E* √R* δ^{5/2} (J).

@@ -2,9 +2,10 @@
 //! scaling to a target step.
 
 use crate::material::Material;
+use serde::{Deserialize, Serialize};
 
 /// How the time step is chosen.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum TimeStep {
     /// dt = safety × min_i T_R(i), recomputed whenever particles change.
     Safety(f64),

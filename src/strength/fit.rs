@@ -1,10 +1,10 @@
 //! Maximum-likelihood Weibull fit of measured strengths, as used to calibrate a strength
 //! model from single-particle crushing tests (paper Fig. 1).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Fitted two-parameter Weibull distribution.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WeibullFit {
     /// Weibull modulus m.
     pub modulus: f64,

@@ -7,9 +7,10 @@ pub use shape::{WallShape, WallTouch};
 
 use crate::material::WallMaterial;
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// A rigid wall moving at a prescribed translational velocity.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
     /// Geometry (moves with `velocity`).
     pub shape: WallShape,

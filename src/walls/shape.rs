@@ -2,6 +2,7 @@
 //! the inner surface of a cylinder.
 
 use crate::math::Vector;
+use serde::{Deserialize, Serialize};
 
 /// Where a sphere touches a wall.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -13,7 +14,7 @@ pub struct WallTouch {
 }
 
 /// The geometry of a rigid wall.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum WallShape {
     /// An infinite plane through `point` with unit `normal` pointing into the particles'
     /// side.
@@ -24,7 +25,10 @@ pub enum WallShape {
         normal: Vector,
     },
     /// A flat circular platen of radius `radius` centred at `centre`, facing along
-    /// `normal`. Spheres beyond the rim touch its edge.
+    /// `normal`: the face of a solid piston that extends without end behind it. Spheres
+    /// beyond the rim touch its edge; a sphere whose centre has been driven behind the
+    /// face, inside the rim, is still pushed back out along `normal` (overlap > r), so
+    /// a platen, like a plane, can never be passed through.
     Disk {
         /// Centre of the disk (m).
         centre: Vector,
@@ -47,7 +51,7 @@ pub enum WallShape {
 impl WallShape {
     /// The signed overlap and contact normal of a sphere of centre `x` (m) and radius
     /// `r` (m). Returns `None` only where no contact is possible (a sphere behind a
-    /// platen, or on the axis of a cylinder).
+    /// platen and outside its rim, or on the axis of a cylinder).
     #[inline]
     pub fn touch(&self, x: &Vector, r: f64) -> Option<WallTouch> {
         match *self {
@@ -62,11 +66,12 @@ impl WallShape {
             } => {
                 let rel = x - centre;
                 let h = rel.dot(&normal);
-                if h < 0.0 {
-                    return None;
-                }
                 let lateral = rel - normal * h;
                 let s = lateral.norm();
+                if h < 0.0 && s > radius {
+                    // Behind the piston and outside its rim: nothing to touch.
+                    return None;
+                }
                 if s <= radius {
                     return Some(WallTouch {
                         normal: -normal,
@@ -202,6 +207,20 @@ mod tests {
         let rim = w.touch(&Vector::new(1.3, 0.0, 0.4), 0.6).unwrap();
         assert!((rim.overlap - 0.1).abs() < 1e-12);
         assert!((rim.normal - Vector::new(-0.6, 0.0, -0.8)).norm() < 1e-12);
-        assert!(w.touch(&Vector::new(0.0, 0.0, -0.1), 0.2).is_none());
+        assert!(w.touch(&Vector::new(1.5, 0.0, -0.1), 0.2).is_none());
+    }
+
+    #[test]
+    fn platen_pushes_back_a_centre_driven_behind_its_face() {
+        let w = WallShape::Disk {
+            centre: Vector::zeros(),
+            normal: Vector::z(),
+            radius: 1.0,
+        };
+        let x = Vector::new(0.3, 0.0, -0.05);
+        let t = w.touch(&x, 0.2).unwrap();
+        assert!((t.overlap - 0.25).abs() < 1e-15);
+        assert_eq!(t.normal, -Vector::z());
+        assert!(w.is_crossed_by(&x));
     }
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::scenario::{Kind, Scenario};
-use rapier_crush::scene::{run_impact, run_oedometer, run_single_particle};
+use rapier_crush::scene::{run_impact, run_single_particle, OedometerRun, OedometerSummary};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -36,6 +36,15 @@ enum Command {
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
+    },
+    /// Continue an interrupted oedometer run from the checkpoint in its directory; the
+    /// results are the same as those of a run that was never interrupted.
+    Resume {
+        /// The run directory (holding checkpoint.cbor).
+        dir: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Check a scenario without running it.
     Validate {
@@ -77,6 +86,21 @@ fn run(cli: Cli) -> Result<()> {
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
             create_run_dir(&dir)?;
             run_scenario(&s, &dir).with_context(|| format!("running {}", file.display()))?;
+            println!("results in {}", dir.display());
+            Ok(())
+        }
+        Command::Resume { dir, threads } => {
+            set_threads(threads)?;
+            let mut run = OedometerRun::resume(&dir)?;
+            eprintln!(
+                "resuming {} after {} recorded levels",
+                dir.display(),
+                run.summary().stages.len()
+            );
+            let summary = run
+                .run(&dir, None, true)
+                .with_context(|| format!("resuming {}", dir.display()))?;
+            report_oedometer(summary);
             println!("results in {}", dir.display());
             Ok(())
         }
@@ -122,27 +146,30 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
         }
         Kind::Oedometer(spec) => {
             let setup = spec.setup(&s.common)?;
-            let summary = run_oedometer(
+            let mut run = OedometerRun::prepare(
                 &setup,
                 s.common.dem_config(),
                 s.common.friction.wall,
                 s.common.seed,
-                dir,
                 true,
             )?;
-            let c = &summary.compression;
-            eprintln!(
-                "oedometer: e0 = {:.4}, yield {} MPa, Cc = {}, log–log slope = {}, mass error {:.1e}, {:.0} s wall",
-                summary.initial_voids_ratio,
-                c.yield_stress.map_or("-".into(), |y| format!("{:.1}", y / 1e6)),
-                c.compression_index.map_or("-".into(), |v| format!("{v:.3}")),
-                c.log_log_slope.map_or("-".into(), |v| format!("{v:.3}")),
-                summary.mass_error,
-                summary.wall_time[0] + summary.wall_time[1]
-            );
+            report_oedometer(run.run(dir, None, true)?);
         }
     }
     Ok(())
+}
+
+fn report_oedometer(summary: &OedometerSummary) {
+    let c = &summary.compression;
+    eprintln!(
+        "oedometer: e0 = {:.4}, yield {} MPa, Cc = {}, log–log slope = {}, mass error {:.1e}, {:.0} s wall",
+        summary.initial_voids_ratio,
+        c.yield_stress.map_or("-".into(), |y| format!("{:.1}", y / 1e6)),
+        c.compression_index.map_or("-".into(), |v| format!("{v:.3}")),
+        c.log_log_slope.map_or("-".into(), |v| format!("{v:.3}")),
+        summary.mass_error,
+        summary.wall_time[0] + summary.wall_time[1]
+    );
 }
 
 fn kind_name(k: &Kind) -> &'static str {
