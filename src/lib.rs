@@ -28,6 +28,8 @@ pub mod math;
 pub mod neighbor;
 pub mod packing;
 pub mod particles;
+#[cfg(feature = "rapier")]
+pub mod rapier;
 pub mod scenario;
 pub mod scene;
 pub mod solver;

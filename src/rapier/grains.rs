@@ -1,0 +1,843 @@
+//! [`CrushableGrains`]: the crushing layer and, in the `rapier-hertz` variant, the
+//! Hertz–Mindlin contact forces, for the ball colliders of a rapier app.
+
+use super::convert::{to_na, to_rapier};
+use super::hooks::GrainContactFilter;
+use crate::breakage::{Breakage, BreakageConfig, BreakageEvent, Crushable, CrushingLayer};
+use crate::contact_law::{ContactLaw, ContactPair, Damping};
+use crate::contacts::{ContactRecord, ContactSource, Partner};
+use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
+use crate::math::Vector;
+use crate::particles::{MaterialId, ParticleStore, Sphere};
+use crate::solver::timestep::rayleigh_time;
+use crate::strength::StrengthModel;
+use rapier3d_f64::dynamics::{RigidBodyBuilder, RigidBodyHandle, RigidBodySet};
+use rapier3d_f64::geometry::{ColliderBuilder, ColliderHandle};
+use rapier3d_f64::pipeline::{ActiveHooks, EventHandler, PhysicsHooks, PhysicsWorld};
+use std::collections::HashMap;
+
+/// Who resolves the grains' contacts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactMode {
+    /// `rapier-hertz`: the project's Hertz–Mindlin law, applied as forces before each
+    /// step; rapier integrates (symplectic Euler) but adds no contact response of its own.
+    Hertz,
+    /// `rapier-native`: rapier's constraint solver resolves the contacts and the layer only
+    /// crushes. Limits: contacts are rigid with soft-constraint regularisation, not
+    /// Hertzian, so overlaps, contact durations and restitution follow rapier's
+    /// parameters rather than the material's stiffness; the grain stress uses the normal
+    /// impulses the solver applied (friction impulses are left out); and at high
+    /// confining stress the solver lets overlaps grow (see `docs/rapier.md`).
+    Native,
+}
+
+/// Settings of [`CrushableGrains`], built with chained setters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrainsConfig {
+    /// Who resolves the contacts. Default: [`ContactMode::Hertz`].
+    pub mode: ContactMode,
+    /// Grain–grain and grain–body Coulomb friction μ. Default 0.5.
+    pub friction: f64,
+    /// Damping of the Hertz contacts (viscous, local or none). Default: none.
+    pub damping: Damping,
+    /// Time step as a fraction of the smallest grain's Rayleigh time (Hertz mode; the
+    /// world's `dt` is set to it whenever the grains change). Default 0.2.
+    pub safety: f64,
+    /// Inertial-mass multiplier for every grain (density scaling, ≥ 1). Default 1.
+    pub mass_scale: f64,
+    /// The material of every non-grain collider the grains touch. Default: rigid.
+    pub wall_material: WallMaterial,
+}
+
+impl Default for GrainsConfig {
+    fn default() -> Self {
+        Self {
+            mode: ContactMode::Hertz,
+            friction: 0.5,
+            damping: Damping::None,
+            safety: 0.2,
+            mass_scale: 1.0,
+            wall_material: WallMaterial::Rigid,
+        }
+    }
+}
+
+impl GrainsConfig {
+    /// Sets the contact mode.
+    pub fn with_mode(mut self, mode: ContactMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// Sets the friction coefficient.
+    pub fn with_friction(mut self, friction: f64) -> Self {
+        self.friction = friction;
+        self
+    }
+
+    /// Sets the damping model of the Hertz contacts.
+    pub fn with_damping(mut self, damping: Damping) -> Self {
+        self.damping = damping;
+        self
+    }
+
+    /// Sets the time-step safety factor (fraction of the Rayleigh time).
+    pub fn with_safety(mut self, safety: f64) -> Self {
+        self.safety = safety;
+        self
+    }
+}
+
+/// One grain that broke during a step, with the handles of its fragments.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GrainBreak {
+    /// The broken grain's body and collider (both removed from the world).
+    pub parent: (RigidBodyHandle, ColliderHandle),
+    /// The fragments' bodies and colliders, now in the world.
+    pub fragments: Vec<(RigidBodyHandle, ColliderHandle)>,
+    /// The log entry: time, stresses, strength, ids.
+    pub event: BreakageEvent,
+}
+
+/// What happened during one [`CrushableGrains::step`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// The grains that broke, if a breakage pass ran and found any.
+    pub broken: Vec<GrainBreak>,
+}
+
+/// A reaction force the layer added to one of the app's own bodies, taken back after
+/// the step so that the app's user forces are left as it set them.
+#[derive(Clone, Copy, Debug)]
+struct Reaction {
+    body: RigidBodyHandle,
+    force: Vector,
+    torque: Vector,
+}
+
+/// The grains of a rapier world and everything the crushing layer needs about them:
+/// their particle store (f64, mirrored from the bodies after every step), their contacts
+/// of the last step, and the crushing layer.
+///
+/// ```
+/// use rapier3d_f64::prelude::*;
+/// use rapier_crush::rapier::{CrushableGrains, GrainsConfig};
+/// use rapier_crush::{BreakageConfig, Material, StrengthModel, Vector};
+///
+/// let mut world = PhysicsWorld::new();
+/// world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -9.81);
+/// let ground = world.insert_body(RigidBodyBuilder::fixed());
+/// world.insert_collider(ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(rapier3d_f64::math::Vector::Z)), Some(ground));
+///
+/// let quartz = Material::new(28e9, 0.25, 2650.0);
+/// let mut grains = CrushableGrains::new(
+///     vec![quartz],
+///     GrainsConfig::default(),
+///     Some((StrengthModel::weibull(3.3, 37.5e6, 2e-3), BreakageConfig::default())),
+///     7,
+/// );
+/// let (_body, _collider) = grains.insert_grain(&mut world, Vector::new(0.0, 0.0, 1e-3), Vector::zeros(), 1e-3, 0);
+/// for _ in 0..100 {
+///     let report = grains.step(&mut world, &(), &());
+///     assert!(report.broken.is_empty()); // a grain resting on the ground does not break
+/// }
+/// assert!(grains.particles().position[0].z < 1e-3);
+/// ```
+pub struct CrushableGrains {
+    config: GrainsConfig,
+    materials: Vec<Material>,
+    law: ContactLaw,
+    state: GrainState,
+    layer: Option<CrushingLayer>,
+}
+
+/// Everything but the crushing layer, so that the layer can borrow it as its solver.
+struct GrainState {
+    store: ParticleStore,
+    bodies: Vec<RigidBodyHandle>,
+    colliders: Vec<ColliderHandle>,
+    index: HashMap<ColliderHandle, usize>,
+    /// Non-grain colliders the grains have touched, numbered as walls for the layer.
+    others: Vec<ColliderHandle>,
+    other_index: HashMap<ColliderHandle, usize>,
+    contacts: Vec<ContactRecord>,
+    /// Tangential displacement by (grain id, partner key); only with friction.
+    history: HashMap<(u64, u64), Vector>,
+    reactions: Vec<Reaction>,
+    time: f64,
+    dt_dirty: bool,
+    /// Handles of the breakages applied during the current step.
+    replaced: Vec<(
+        (RigidBodyHandle, ColliderHandle),
+        Vec<(RigidBodyHandle, ColliderHandle)>,
+    )>,
+    mode: ContactMode,
+    friction: f64,
+    mass_scale: f64,
+    /// Restitution handed to rapier's solver in Native mode: 1 without damping, e for
+    /// viscous damping, 0 for local damping.
+    restitution: f64,
+    materials: Vec<Material>,
+}
+
+impl CrushableGrains {
+    /// A layer over `materials`, with strengths and breakage passes if `crushing` is
+    /// given (without it, nothing can break and no stress is ever computed), and the
+    /// strength stream seeded by `seed`.
+    pub fn new(
+        materials: Vec<Material>,
+        config: GrainsConfig,
+        crushing: Option<(StrengthModel, BreakageConfig)>,
+        seed: u64,
+    ) -> Self {
+        Self {
+            law: ContactLaw::new(&config.damping),
+            layer: crushing.map(|(s, b)| CrushingLayer::new(s, b, seed)),
+            state: GrainState {
+                store: ParticleStore::new(),
+                bodies: Vec::new(),
+                colliders: Vec::new(),
+                index: HashMap::new(),
+                others: Vec::new(),
+                other_index: HashMap::new(),
+                contacts: Vec::new(),
+                history: HashMap::new(),
+                reactions: Vec::new(),
+                time: 0.0,
+                dt_dirty: true,
+                replaced: Vec::new(),
+                mode: config.mode,
+                friction: config.friction,
+                mass_scale: config.mass_scale,
+                restitution: match config.damping {
+                    Damping::None => 1.0,
+                    Damping::Viscous { restitution } => restitution,
+                    Damping::Local { .. } => 0.0,
+                },
+                materials: materials.clone(),
+            },
+            materials,
+            config,
+        }
+    }
+
+    /// Creates a grain: a dynamic body with one ball collider of radius `radius` (m) at
+    /// `position` (m) moving at `velocity` (m/s), of material `material`. It never sleeps
+    /// and has no CCD (grains move far less than their size per step).
+    pub fn insert_grain(
+        &mut self,
+        world: &mut PhysicsWorld,
+        position: Vector,
+        velocity: Vector,
+        radius: f64,
+        material: MaterialId,
+    ) -> (RigidBodyHandle, ColliderHandle) {
+        let sphere = Sphere {
+            position,
+            velocity,
+            angular_velocity: Vector::zeros(),
+            radius,
+            material,
+        };
+        let i = self.state.store.push(sphere, &self.materials);
+        let handles = self.state.spawn(world, i);
+        if let Some(layer) = &mut self.layer {
+            layer.register(&self.state.store);
+        }
+        handles
+    }
+
+    /// The grains as a particle store (positions, velocities, radii, masses, ids), as of
+    /// the end of the last step.
+    pub fn particles(&self) -> &ParticleStore {
+        &self.state.store
+    }
+
+    /// The body and collider of grain `i` of [`Self::particles`].
+    pub fn handles(&self, i: usize) -> (RigidBodyHandle, ColliderHandle) {
+        (self.state.bodies[i], self.state.colliders[i])
+    }
+
+    /// The grain index of a collider, if it is a grain.
+    pub fn grain_of(&self, collider: ColliderHandle) -> Option<usize> {
+        self.state.index.get(&collider).copied()
+    }
+
+    /// The contacts of the last step (grain–grain, and grain–other collider as
+    /// [`Partner::Wall`] numbered in order of first contact, see [`Self::other_collider`]).
+    pub fn contacts(&self) -> &[ContactRecord] {
+        &self.state.contacts
+    }
+
+    /// The collider behind [`Partner::Wall`]`(k)`.
+    pub fn other_collider(&self, k: usize) -> Option<ColliderHandle> {
+        self.state.others.get(k).copied()
+    }
+
+    /// The crushing layer (strengths, breakage log), if the grains can break.
+    pub fn layer(&self) -> Option<&CrushingLayer> {
+        self.layer.as_ref()
+    }
+
+    /// Simulated time (s) as counted by the layer.
+    pub fn time(&self) -> f64 {
+        self.state.time
+    }
+
+    /// The time step the grains need (s): `safety` × the smallest Rayleigh time.
+    pub fn critical_time_step(&self) -> f64 {
+        let p = &self.state.store;
+        (0..p.len())
+            .map(|i| {
+                self.config.safety
+                    * rayleigh_time(p.radius[i], &self.materials[p.material[i]], p.mass_scale[i])
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Advances the world by one step: in Hertz mode, first applies the contact forces
+    /// of the current poses (and sets the world's `dt` when the grains changed), then
+    /// steps the world with the grain filter in front of the app's `hooks`; in Native
+    /// mode it steps the world and reads the solver's impulses. Then mirrors the grains
+    /// and, on the breakage interval, replaces the grains that fail.
+    pub fn step(
+        &mut self,
+        world: &mut PhysicsWorld,
+        hooks: &dyn PhysicsHooks,
+        events: &dyn EventHandler,
+    ) -> StepReport {
+        if self.state.dt_dirty {
+            if self.config.mode == ContactMode::Hertz && !self.state.store.is_empty() {
+                configure_world(world, self.critical_time_step(), &self.state.store);
+            }
+            self.state.dt_dirty = false;
+        }
+        let dt = world.integration_parameters.dt;
+        match self.config.mode {
+            ContactMode::Hertz => {
+                self.state
+                    .hertz_contacts(world, &self.materials, &self.config, &self.law, dt);
+                self.state
+                    .apply_loads(world, self.config.damping.local_alpha());
+                let filter = GrainContactFilter {
+                    grains: &self.state.index,
+                    inner: hooks,
+                };
+                world.step_with_events(&filter, events);
+                self.state.take_back_reactions(&mut world.bodies);
+            }
+            ContactMode::Native => {
+                world.step_with_events(hooks, events);
+                self.state.native_contacts(world, dt);
+            }
+        }
+        self.state.time += dt;
+        self.state.mirror(&world.bodies);
+        self.breakage_pass(world)
+    }
+
+    fn breakage_pass(&mut self, world: &mut PhysicsWorld) -> StepReport {
+        let Some(layer) = &mut self.layer else {
+            return StepReport::default();
+        };
+        let before = layer.events().len();
+        let broke = layer.step(&mut InWorld {
+            state: &mut self.state,
+            world,
+        });
+        if broke == 0 {
+            return StepReport::default();
+        }
+        self.state.dt_dirty = true;
+        let replaced = std::mem::take(&mut self.state.replaced);
+        let broken = layer.events()[before..]
+            .iter()
+            .zip(replaced)
+            .map(|(event, (parent, fragments))| GrainBreak {
+                parent,
+                fragments,
+                event: event.clone(),
+            })
+            .collect();
+        StepReport { broken }
+    }
+}
+
+/// Sets the integration parameters a grain simulation needs: the step, and a length unit
+/// of one smallest radius so that the prediction distance (0.1 r_min, the DEM skin) and
+/// speed caps suit millimetre grains instead of metre-sized game objects.
+fn configure_world(world: &mut PhysicsWorld, dt: f64, store: &ParticleStore) {
+    let r_min = store.radius.iter().copied().fold(f64::INFINITY, f64::min);
+    let p = &mut world.integration_parameters;
+    p.dt = dt;
+    p.length_unit = r_min;
+    p.normalized_prediction_distance = 0.1;
+    p.normalized_max_linear_velocity = f64::MAX;
+    p.num_solver_iterations = 1;
+}
+
+impl GrainState {
+    /// Creates the body and collider of store entry `i`.
+    fn spawn(&mut self, world: &mut PhysicsWorld, i: usize) -> (RigidBodyHandle, ColliderHandle) {
+        let p = &self.store;
+        let material = &self.materials[p.material[i]];
+        let body = RigidBodyBuilder::dynamic()
+            .translation(to_rapier(&p.position[i]))
+            .linvel(to_rapier(&p.velocity[i]))
+            .angvel(to_rapier(&p.angular_velocity[i]))
+            .can_sleep(false)
+            .ccd_enabled(false);
+        let mut collider = ColliderBuilder::ball(p.radius[i])
+            .density(material.density * self.mass_scale)
+            .friction(self.friction)
+            .restitution(self.restitution);
+        if self.mode == ContactMode::Hertz {
+            collider = collider.active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
+        }
+        let (b, c) = world.insert(body, collider);
+        self.store.mass_scale[i] = self.mass_scale;
+        // Grains are spawned in store order, always as the next entry.
+        debug_assert_eq!(i, self.bodies.len());
+        self.bodies.push(b);
+        self.colliders.push(c);
+        self.index.insert(c, i);
+        self.dt_dirty = true;
+        (b, c)
+    }
+
+    /// Copies the grains' poses and velocities from their bodies.
+    fn mirror(&mut self, bodies: &RigidBodySet) {
+        for (i, &h) in self.bodies.iter().enumerate() {
+            if let Some(rb) = bodies.get(h) {
+                self.store.position[i] = to_na(rb.translation());
+                self.store.velocity[i] = to_na(rb.linvel());
+                self.store.angular_velocity[i] = to_na(rb.angvel());
+            }
+        }
+    }
+
+    /// The wall number of a non-grain collider, assigning one on first contact.
+    fn other(&mut self, c: ColliderHandle) -> usize {
+        *self.other_index.entry(c).or_insert_with(|| {
+            self.others.push(c);
+            self.others.len() - 1
+        })
+    }
+
+    /// Evaluates the Hertz–Mindlin force of every candidate pair of the narrow phase that
+    /// involves a grain, from the current poses.
+    fn hertz_contacts(
+        &mut self,
+        world: &PhysicsWorld,
+        materials: &[Material],
+        config: &GrainsConfig,
+        law: &ContactLaw,
+        dt: f64,
+    ) {
+        self.contacts.clear();
+        let with_history = config.friction > 0.0;
+        let mut live: HashMap<(u64, u64), Vector> = HashMap::new();
+        for pair in world.narrow_phase.contact_pairs() {
+            let (a, b) = (pair.collider1, pair.collider2);
+            let record = match (self.index.get(&a).copied(), self.index.get(&b).copied()) {
+                (Some(i), Some(j)) => self.grain_pair(
+                    i.min(j),
+                    i.max(j),
+                    materials,
+                    config,
+                    law,
+                    dt,
+                    with_history,
+                    &mut live,
+                ),
+                (Some(i), None) => self.grain_other(
+                    world,
+                    i,
+                    b,
+                    materials,
+                    config,
+                    law,
+                    dt,
+                    with_history,
+                    &mut live,
+                ),
+                (None, Some(j)) => self.grain_other(
+                    world,
+                    j,
+                    a,
+                    materials,
+                    config,
+                    law,
+                    dt,
+                    with_history,
+                    &mut live,
+                ),
+                (None, None) => None,
+            };
+            if let Some(r) = record {
+                self.contacts.push(r);
+            }
+        }
+        // History lives exactly as long as the contact.
+        self.history = live;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn grain_pair(
+        &mut self,
+        i: usize,
+        j: usize,
+        materials: &[Material],
+        config: &GrainsConfig,
+        law: &ContactLaw,
+        dt: f64,
+        with_history: bool,
+        live: &mut HashMap<(u64, u64), Vector>,
+    ) -> Option<ContactRecord> {
+        let p = &self.store;
+        let d = p.position[j] - p.position[i];
+        let dist = d.norm();
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let overlap = ri + rj - dist;
+        if overlap <= 0.0 || dist <= 0.0 {
+            return None;
+        }
+        let n = d / dist;
+        let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
+        let v_rel = (p.velocity[j] - p.angular_velocity[j].cross(&n) * lj)
+            - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
+        let em = EffectiveModuli::between(&materials[p.material[i]], &materials[p.material[j]]);
+        let pair = ContactPair {
+            e_eff: em.young,
+            g_eff: em.shear,
+            r_eff: effective_radius(ri, rj),
+            m_eff: effective_mass(p.inertial_mass(i), p.inertial_mass(j)),
+            friction: config.friction,
+        };
+        let key = (p.id[i], p.id[j]);
+        let mut xi = self
+            .history
+            .get(&key)
+            .copied()
+            .unwrap_or_else(Vector::zeros);
+        let f = law.evaluate(
+            &pair,
+            overlap,
+            &n,
+            &v_rel,
+            with_history.then_some(&mut xi),
+            dt,
+        );
+        if with_history {
+            live.insert(key, xi);
+        }
+        Some(ContactRecord {
+            particle: i,
+            partner: Partner::Particle(j),
+            point: p.position[i] + n * li,
+            normal: n,
+            overlap,
+            force: f.total,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn grain_other(
+        &mut self,
+        world: &PhysicsWorld,
+        i: usize,
+        other: ColliderHandle,
+        materials: &[Material],
+        config: &GrainsConfig,
+        law: &ContactLaw,
+        dt: f64,
+        with_history: bool,
+        live: &mut HashMap<(u64, u64), Vector>,
+    ) -> Option<ContactRecord> {
+        let co = world.colliders.get(other)?;
+        let p = &self.store;
+        let centre = p.position[i];
+        // The exact geometry of a sphere against any shape: the nearest point of the
+        // shape's boundary to the centre. (parry 0.31's `query::contact` of a ball of
+        // r = 10 mm, 0.1 mm into a half-space, returned dist = −19.9 mm here.)
+        let proj = co
+            .shape()
+            .project_point(co.position(), to_rapier(&centre), false);
+        let to_surface = to_na(proj.point) - centre;
+        let d = to_surface.norm();
+        if d <= 0.0 {
+            return None;
+        }
+        let (n, overlap) = if proj.is_inside {
+            (-to_surface / d, p.radius[i] + d)
+        } else {
+            (to_surface / d, p.radius[i] - d)
+        };
+        if overlap <= 0.0 {
+            return None;
+        }
+        let ri = p.radius[i];
+        let li = ri - 0.5 * overlap;
+        let point = p.position[i] + n * li;
+        let v_other = co
+            .parent()
+            .and_then(|h| world.bodies.get(h))
+            .map_or(Vector::zeros(), |rb| {
+                to_na(rb.velocity_at_point(to_rapier(&point)))
+            });
+        let v_rel = v_other - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
+        let em = EffectiveModuli::with_wall(&materials[p.material[i]], &config.wall_material);
+        let pair = ContactPair {
+            e_eff: em.young,
+            g_eff: em.shear,
+            r_eff: ri,
+            m_eff: p.inertial_mass(i),
+            friction: config.friction,
+        };
+        let k = self.other(other);
+        let key = (self.store.id[i], u64::MAX - k as u64);
+        let mut xi = self
+            .history
+            .get(&key)
+            .copied()
+            .unwrap_or_else(Vector::zeros);
+        let f = law.evaluate(
+            &pair,
+            overlap,
+            &n,
+            &v_rel,
+            with_history.then_some(&mut xi),
+            dt,
+        );
+        if with_history {
+            live.insert(key, xi);
+        }
+        Some(ContactRecord {
+            particle: i,
+            partner: Partner::Wall(k),
+            point,
+            normal: n,
+            overlap,
+            force: f.total,
+        })
+    }
+
+    /// Sets each grain's force and torque to its contact loads (with PFC local damping
+    /// `alpha`), and adds the reactions to the app's dynamic bodies.
+    fn apply_loads(&mut self, world: &mut PhysicsWorld, alpha: f64) {
+        let n = self.store.len();
+        let mut force = vec![Vector::zeros(); n];
+        let mut torque = vec![Vector::zeros(); n];
+        self.reactions.clear();
+        for c in &self.contacts {
+            let i = c.particle;
+            let normal_part = c.normal * c.force.dot(&c.normal);
+            let tangential = c.force - normal_part;
+            let lever_i = c.point - self.store.position[i];
+            force[i] += c.force;
+            torque[i] += lever_i.cross(&tangential);
+            match c.partner {
+                Partner::Particle(j) => {
+                    let lever_j = c.point - self.store.position[j];
+                    force[j] -= c.force;
+                    torque[j] -= lever_j.cross(&tangential);
+                }
+                Partner::Wall(k) => {
+                    let Some(body) = world
+                        .colliders
+                        .get(self.others[k])
+                        .and_then(|co| co.parent())
+                    else {
+                        continue;
+                    };
+                    if let Some(rb) = world.bodies.get(body).filter(|rb| rb.is_dynamic()) {
+                        let lever = c.point - to_na(rb.center_of_mass());
+                        self.reactions.push(Reaction {
+                            body,
+                            force: -c.force,
+                            torque: -lever.cross(&c.force),
+                        });
+                    }
+                }
+            }
+        }
+        for (i, &h) in self.bodies.iter().enumerate() {
+            let Some(rb) = world.bodies.get_mut(h) else {
+                continue;
+            };
+            let v = &self.store.velocity[i];
+            let w = &self.store.angular_velocity[i];
+            let (f, t) = if alpha > 0.0 {
+                (
+                    local_damping(force[i], v, alpha),
+                    local_damping(torque[i], w, alpha),
+                )
+            } else {
+                (force[i], torque[i])
+            };
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(to_rapier(&f), false);
+            rb.add_torque(to_rapier(&t), false);
+        }
+        for r in &self.reactions {
+            if let Some(rb) = world.bodies.get_mut(r.body) {
+                rb.add_force(to_rapier(&r.force), true);
+                rb.add_torque(to_rapier(&r.torque), true);
+            }
+        }
+    }
+
+    /// Removes the reactions added before the step from the app's bodies.
+    fn take_back_reactions(&mut self, bodies: &mut RigidBodySet) {
+        for r in &self.reactions {
+            if let Some(rb) = bodies.get_mut(r.body) {
+                rb.add_force(to_rapier(&-r.force), false);
+                rb.add_torque(to_rapier(&-r.torque), false);
+            }
+        }
+    }
+
+    /// Reads the grain contacts from rapier's solver: the normal impulse each contact
+    /// point applied during the step, divided by `dt`, at the manifold's world normal.
+    fn native_contacts(&mut self, world: &PhysicsWorld, dt: f64) {
+        self.contacts.clear();
+        for pair in world.narrow_phase.contact_pairs() {
+            let (a, b) = (pair.collider1, pair.collider2);
+            let (ia, ib) = (self.index.get(&a).copied(), self.index.get(&b).copied());
+            if ia.is_none() && ib.is_none() {
+                continue;
+            }
+            let rapier3d_f64::geometry::PairContacts::Rigid(rigid) = &pair.contacts else {
+                continue;
+            };
+            let Some(co1) = world.colliders.get(a) else {
+                continue;
+            };
+            for m in rigid.solver_manifolds() {
+                let n = to_na(m.data.normal);
+                let impulse: f64 = m.points.iter().map(|pt| pt.data.impulse).sum();
+                let depth = m.points.iter().map(|pt| -pt.dist).fold(0.0, f64::max);
+                if impulse <= 0.0 || m.points.is_empty() {
+                    continue;
+                }
+                let mut point = Vector::zeros();
+                for pt in &m.points {
+                    point += to_na(co1.position().transform_point(pt.local_p1));
+                }
+                point /= m.points.len() as f64;
+                // Force on collider 1 pushes it away from collider 2.
+                let f1 = -n * (impulse / dt);
+                let record = match (ia, ib) {
+                    (Some(i), Some(j)) if i < j => ContactRecord {
+                        particle: i,
+                        partner: Partner::Particle(j),
+                        point,
+                        normal: n,
+                        overlap: depth,
+                        force: f1,
+                    },
+                    (Some(i), Some(j)) => ContactRecord {
+                        particle: j,
+                        partner: Partner::Particle(i),
+                        point,
+                        normal: -n,
+                        overlap: depth,
+                        force: -f1,
+                    },
+                    (Some(i), None) => ContactRecord {
+                        particle: i,
+                        partner: Partner::Wall(self.other(b)),
+                        point,
+                        normal: n,
+                        overlap: depth,
+                        force: f1,
+                    },
+                    (None, Some(j)) => ContactRecord {
+                        particle: j,
+                        partner: Partner::Wall(self.other(a)),
+                        point,
+                        normal: -n,
+                        overlap: depth,
+                        force: -f1,
+                    },
+                    (None, None) => continue,
+                };
+                self.contacts.push(record);
+            }
+        }
+    }
+}
+
+/// PFC local damping of one load: each component reduced by α|F| against the velocity.
+fn local_damping(f: Vector, v: &Vector, alpha: f64) -> Vector {
+    Vector::from_fn(|k, _| f[k] - alpha * f[k].abs() * v[k].signum())
+}
+
+/// The grains together with the world their fragments go into: what the crushing
+/// layer works on.
+struct InWorld<'a> {
+    state: &'a mut GrainState,
+    world: &'a mut PhysicsWorld,
+}
+
+impl ContactSource for InWorld<'_> {
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
+        for c in &self.state.contacts {
+            f(c);
+        }
+    }
+}
+
+impl Crushable for InWorld<'_> {
+    fn particle_store(&self) -> &ParticleStore {
+        &self.state.store
+    }
+
+    fn sim_time(&self) -> f64 {
+        self.state.time
+    }
+
+    fn apply_breakages(&mut self, breakages: &[Breakage]) -> Vec<Vec<u64>> {
+        self.state.replace(self.world, breakages)
+    }
+}
+
+impl GrainState {
+    /// Removes each broken grain's body and collider and creates its fragments'.
+    fn replace(&mut self, world: &mut PhysicsWorld, breakages: &[Breakage]) -> Vec<Vec<u64>> {
+        let parents: Vec<(RigidBodyHandle, ColliderHandle)> = breakages
+            .iter()
+            .map(|b| (self.bodies[b.index], self.colliders[b.index]))
+            .collect();
+        for &(body, collider) in &parents {
+            self.index.remove(&collider);
+            world.remove_body(body);
+        }
+        let mut doomed: Vec<usize> = breakages.iter().map(|b| b.index).collect();
+        doomed.sort_unstable_by(|a, b| b.cmp(a));
+        doomed.dedup();
+        for &i in &doomed {
+            self.bodies.swap_remove(i);
+            self.colliders.swap_remove(i);
+        }
+        for (k, &c) in self.colliders.iter().enumerate() {
+            self.index.insert(c, k);
+        }
+        let first = self.store.len() - doomed.len();
+        let ids = self.store.apply_breakages(breakages, self.time);
+        let mut next = first;
+        self.replaced.clear();
+        for (parent, new) in parents.into_iter().zip(&ids) {
+            let fragments = (0..new.len())
+                .map(|_| {
+                    let handles = self.spawn(world, next);
+                    next += 1;
+                    handles
+                })
+                .collect();
+            self.replaced.push((parent, fragments));
+        }
+        ids
+    }
+}

@@ -1,0 +1,365 @@
+//! The rapier variants against theory and against the project's solver: Hertz impacts
+//! (Chung & Ooi tests 1 and 2) through `rapier-hertz` within 1 % of the closed form, how
+//! far `rapier-native` departs, and crushing inside a rapier world (mass and momentum
+//! conserved, handles and the app's own bodies intact).
+#![cfg(feature = "rapier")]
+
+use rapier3d_f64::prelude::*;
+use rapier_crush::contact_law::hertz::HertzImpact;
+use rapier_crush::material::{effective_mass, effective_radius, EffectiveModuli};
+use rapier_crush::rapier::{ContactMode, CrushableGrains, GrainsConfig};
+use rapier_crush::{BreakageConfig, Material, StrengthModel, Vector, WallMaterial};
+
+fn glass() -> Material {
+    Material::from_young(4.8e10, 0.20, 2800.0)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
+
+/// Peak overlap (m), peak normal force (N), contact duration (s) and rebound speed
+/// ratio of one impact.
+#[derive(Debug)]
+struct Impact {
+    max_overlap: f64,
+    max_force: f64,
+    duration: f64,
+    restitution: f64,
+}
+
+fn world_without_gravity() -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = rapier3d_f64::math::Vector::ZERO;
+    world
+}
+
+/// Two equal glass spheres (r = 10 mm) meeting head on at relative speed `v` (m/s).
+fn sphere_sphere(mode: ContactMode, v: f64) -> Impact {
+    let mut world = world_without_gravity();
+    let r = 0.01;
+    let mut grains = CrushableGrains::new(
+        vec![glass()],
+        GrainsConfig::default()
+            .with_mode(mode)
+            .with_friction(0.0)
+            .with_safety(0.02),
+        None,
+        1,
+    );
+    let gap = 1e-6;
+    grains.insert_grain(
+        &mut world,
+        Vector::new(-r - gap, 0.0, 0.0),
+        Vector::new(0.5 * v, 0.0, 0.0),
+        r,
+        0,
+    );
+    grains.insert_grain(
+        &mut world,
+        Vector::new(r + gap, 0.0, 0.0),
+        Vector::new(-0.5 * v, 0.0, 0.0),
+        r,
+        0,
+    );
+    if mode == ContactMode::Native {
+        world.integration_parameters.dt = grains.critical_time_step();
+    }
+    run(
+        &mut grains,
+        &mut world,
+        |g| g.particles().velocity[0].x,
+        0.5 * v,
+    )
+}
+
+/// A glass sphere (r = 10 mm) hitting a rigid half-space at `v` (m/s).
+fn sphere_wall(mode: ContactMode, v: f64) -> Impact {
+    let mut world = world_without_gravity();
+    let r = 0.01;
+    let ground = world.insert_body(RigidBodyBuilder::fixed());
+    world.insert_collider(
+        ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(rapier3d_f64::math::Vector::Z))
+            .friction(0.0),
+        Some(ground),
+    );
+    let mut grains = CrushableGrains::new(
+        vec![glass()],
+        GrainsConfig::default()
+            .with_mode(mode)
+            .with_friction(0.0)
+            .with_safety(0.02),
+        None,
+        1,
+    );
+    grains.insert_grain(
+        &mut world,
+        Vector::new(0.0, 0.0, r + 1e-6),
+        Vector::new(0.0, 0.0, -v),
+        r,
+        0,
+    );
+    if mode == ContactMode::Native {
+        world.integration_parameters.dt = grains.critical_time_step();
+    }
+    run(&mut grains, &mut world, |g| -g.particles().velocity[0].z, v)
+}
+
+/// Steps until the contact has ended, recording its peak and duration; `approach` reads
+/// the speed of approach, initially `v0`.
+fn run(
+    grains: &mut CrushableGrains,
+    world: &mut PhysicsWorld,
+    approach: impl Fn(&CrushableGrains) -> f64,
+    v0: f64,
+) -> Impact {
+    let (mut max_overlap, mut max_force, mut start, mut end) = (0.0_f64, 0.0_f64, None, None);
+    for _ in 0..200_000 {
+        grains.step(world, &(), &());
+        let t = grains.time();
+        // rapier-native's contacts act before the surfaces meet (speculative contacts),
+        // so a contact is where a force acts.
+        let touching = grains.contacts().iter().find(|c| c.force.norm() > 0.0);
+        match (touching, start) {
+            (Some(c), _) => {
+                start.get_or_insert(t);
+                max_overlap = max_overlap.max(c.overlap);
+                max_force = max_force.max(c.force.norm());
+            }
+            (None, Some(_)) => {
+                end = Some(t);
+                break;
+            }
+            (None, None) => {}
+        }
+    }
+    let (start, end) = (
+        start.expect("no contact"),
+        end.expect("contact never ended"),
+    );
+    Impact {
+        max_overlap,
+        max_force,
+        duration: end - start,
+        restitution: -approach(grains) / v0,
+    }
+}
+
+#[test]
+fn rapier_hertz_sphere_sphere_impact_matches_hertz_theory() {
+    let (g, r, v) = (glass(), 0.01, 0.2);
+    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let theory = HertzImpact::new(
+        effective_mass(m, m),
+        effective_radius(r, r),
+        EffectiveModuli::between(&g, &g).young,
+        v,
+    );
+    let got = sphere_sphere(ContactMode::Hertz, v);
+    // Chung & Ooi test 1; the tolerance is the 1 %. Contact start and end are
+    // resolved to one step (dt = 0.02 T_R, about 1/500 of the duration).
+    assert!(
+        rel(got.max_overlap, theory.max_overlap) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!(
+        rel(got.max_force, theory.max_force) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!(
+        rel(got.duration, theory.duration) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!((got.restitution - 1.0).abs() < 0.01, "{got:?}");
+}
+
+#[test]
+fn rapier_hertz_sphere_wall_impact_matches_hertz_theory() {
+    let (g, r, v) = (glass(), 0.01, 0.2);
+    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let e = EffectiveModuli::with_wall(&g, &WallMaterial::Rigid).young;
+    let theory = HertzImpact::new(m, r, e, v);
+    let got = sphere_wall(ContactMode::Hertz, v);
+    assert!(
+        rel(got.max_overlap, theory.max_overlap) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!(
+        rel(got.max_force, theory.max_force) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!(
+        rel(got.duration, theory.duration) < 0.01,
+        "{got:?} vs {theory:?}"
+    );
+    assert!((got.restitution - 1.0).abs() < 0.01, "{got:?}");
+}
+
+/// rapier-native resolves the impact as a rigid (regularised) contact: this test
+/// measures and prints how far it departs from Hertz, and checks only what rapier
+/// promises, a bounded rebound without blow-up.
+#[test]
+fn rapier_native_departs_from_hertz_and_stays_bounded() {
+    let (g, r, v) = (glass(), 0.01, 0.2);
+    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let e = EffectiveModuli::with_wall(&g, &WallMaterial::Rigid).young;
+    let theory = HertzImpact::new(m, r, e, v);
+    let got = sphere_wall(ContactMode::Native, v);
+    eprintln!(
+        "rapier-native sphere–wall at {v} m/s: overlap {:.3e} m (Hertz {:.3e}), force {:.3e} N (Hertz {:.3e}), duration {:.3e} s (Hertz {:.3e}), restitution {:.3}",
+        got.max_overlap, theory.max_overlap, got.max_force, theory.max_force, got.duration, theory.duration, got.restitution
+    );
+    assert!(got.restitution.is_finite() && got.restitution >= -0.01 && got.restitution <= 1.01);
+    assert!(
+        got.max_overlap < r,
+        "overlap {:e} reached the radius",
+        got.max_overlap
+    );
+}
+
+/// A heavy rigid block dropped at 0.5 m/s onto three crushable grains on a rigid floor:
+/// the grains break (even the block's weight loads them beyond their 10 kPa strength)
+/// down to the 1.2 mm comminution limit, fragments replace them inside
+/// the world, mass is conserved exactly, and the app's block keeps its handle and user
+/// data.
+#[test]
+fn grains_crush_under_a_block_inside_a_rapier_world() {
+    for mode in [ContactMode::Hertz, ContactMode::Native] {
+        let mut world = PhysicsWorld::new();
+        world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -9.81);
+        let floor = world.insert_body(RigidBodyBuilder::fixed());
+        world.insert_collider(
+            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(
+                rapier3d_f64::math::Vector::Z,
+            )),
+            Some(floor),
+        );
+        let r = 1e-3;
+        let quartz = Material::new(28e9, 0.25, 2650.0);
+        let mut grains = CrushableGrains::new(
+            vec![quartz],
+            GrainsConfig::default().with_mode(mode).with_friction(0.5),
+            Some((
+                StrengthModel::weibull(3.3, 1e4, 2e-3).with_comminution_limit(1.2e-3),
+                BreakageConfig {
+                    interval: 2e-5,
+                    ..BreakageConfig::default()
+                },
+            )),
+            3,
+        );
+        for k in 0..3 {
+            let a = k as f64 * 2.0 * std::f64::consts::PI / 3.0;
+            grains.insert_grain(
+                &mut world,
+                Vector::new(2.5e-3 * a.cos(), 2.5e-3 * a.sin(), r),
+                Vector::zeros(),
+                r,
+                0,
+            );
+        }
+        let (block, _) = world.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(rapier3d_f64::math::Vector::new(
+                    0.0,
+                    0.0,
+                    2.0 * r + 5e-3 + 1e-6,
+                ))
+                .linvel(rapier3d_f64::math::Vector::new(0.0, 0.0, -0.5))
+                .user_data(42)
+                .can_sleep(false),
+            ColliderBuilder::cuboid(6e-3, 6e-3, 5e-3).density(20_000.0),
+        );
+        if mode == ContactMode::Native {
+            world.integration_parameters.dt = 1e-5;
+        }
+        let mass0 = grains.particles().total_mass();
+        let mut broken = Vec::new();
+        for _ in 0..4000 {
+            let report = grains.step(&mut world, &(), &());
+            broken.extend(report.broken);
+        }
+        assert!(
+            !broken.is_empty(),
+            "{mode:?}: weak grains under a heavy block must break"
+        );
+        for b in &broken {
+            assert!(
+                world.bodies.get(b.parent.0).is_none(),
+                "parent body removed"
+            );
+            assert!(
+                world.colliders.get(b.parent.1).is_none(),
+                "parent collider removed"
+            );
+            assert_eq!(b.fragments.len(), 2);
+        }
+        let p = grains.particles();
+        assert!(
+            rel(p.total_mass(), mass0) < 1e-12,
+            "{mode:?}: mass {} vs {mass0}",
+            p.total_mass()
+        );
+        for i in 0..p.len() {
+            let (body, collider) = grains.handles(i);
+            assert!(world.bodies.get(body).is_some());
+            assert_eq!(grains.grain_of(collider), Some(i));
+            assert!(p.position[i].iter().all(|x| x.is_finite()));
+        }
+        let rb = &world.bodies[block];
+        assert_eq!(rb.user_data, 42);
+        assert!(rb.translation().z.is_finite());
+    }
+}
+
+/// Breaking grains in a rapier world conserves the grains' linear momentum exactly at
+/// the replacement (fragments take the parent's rigid-body velocity).
+#[test]
+fn fragments_take_the_parents_momentum_in_a_rapier_world() {
+    let mut world = world_without_gravity();
+    let r = 1e-3;
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    // Two grains driven together fast enough to break: their strength is tiny.
+    let mut grains = CrushableGrains::new(
+        vec![quartz],
+        GrainsConfig::default().with_friction(0.0),
+        Some((
+            StrengthModel::weibull(3.3, 1e5, 2e-3),
+            BreakageConfig {
+                interval: 1e-7,
+                ..BreakageConfig::default()
+            },
+        )),
+        5,
+    );
+    grains.insert_grain(
+        &mut world,
+        Vector::new(-r, 0.0, 0.0),
+        Vector::new(1.0, 0.2, 0.0),
+        r,
+        0,
+    );
+    grains.insert_grain(
+        &mut world,
+        Vector::new(r + 1e-6, 0.0, 0.0),
+        Vector::new(-1.0, 0.0, 0.1),
+        r,
+        0,
+    );
+    let p0 = grains.particles().momentum();
+    let mut broke = false;
+    for _ in 0..2000 {
+        if !grains.step(&mut world, &(), &()).broken.is_empty() {
+            broke = true;
+            break;
+        }
+    }
+    assert!(broke);
+    // Contact forces between the two are equal and opposite, so the total is conserved
+    // through the steps, and the replacement itself adds nothing.
+    let p1 = grains.particles().momentum();
+    assert!(
+        (p1 - p0).norm() < 1e-12 * p0.norm().max(1e-9),
+        "{p0:?} → {p1:?}"
+    );
+}
