@@ -8,11 +8,12 @@ use crate::contact_law::{ContactLaw, ContactPair, Damping};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
-use crate::particles::{MaterialId, ParticleStore, Sphere};
+use crate::particles::{MaterialId, ParticleStore, Sphere, NO_FAMILY};
 use crate::solver::timestep::rayleigh_time;
 use crate::strength::StrengthModel;
 use rapier3d_f64::dynamics::{RigidBodyBuilder, RigidBodyHandle, RigidBodySet};
-use rapier3d_f64::geometry::{ColliderBuilder, ColliderHandle};
+use rapier3d_f64::geometry::{Collider, ColliderBuilder, ColliderHandle};
+use rapier3d_f64::math::Pose;
 use rapier3d_f64::pipeline::{ActiveHooks, EventHandler, PhysicsHooks, PhysicsWorld};
 use std::collections::HashMap;
 
@@ -47,6 +48,10 @@ pub struct GrainsConfig {
     pub mass_scale: f64,
     /// The material of every non-grain collider the grains touch. Default: rigid.
     pub wall_material: WallMaterial,
+    /// Hertz mode: fragments of one parent push each other apart with a force ramped
+    /// from 0 to full over this time after their birth (s), the remedy for the pressure
+    /// spike of the paper's overlapping fragments (see `DemConfig`). Default 0: instant.
+    pub release_time: f64,
 }
 
 impl Default for GrainsConfig {
@@ -58,6 +63,7 @@ impl Default for GrainsConfig {
             safety: 0.2,
             mass_scale: 1.0,
             wall_material: WallMaterial::Rigid,
+            release_time: 0.0,
         }
     }
 }
@@ -81,6 +87,12 @@ impl GrainsConfig {
         self
     }
 
+    /// Sets the fragment release time (s).
+    pub fn with_release_time(mut self, release_time: f64) -> Self {
+        self.release_time = release_time;
+        self
+    }
+
     /// Sets the time-step safety factor (fraction of the Rayleigh time).
     pub fn with_safety(mut self, safety: f64) -> Self {
         self.safety = safety;
@@ -88,13 +100,16 @@ impl GrainsConfig {
     }
 }
 
+/// A grain's rigid body and its ball collider.
+pub type GrainHandles = (RigidBodyHandle, ColliderHandle);
+
 /// One grain that broke during a step, with the handles of its fragments.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GrainBreak {
     /// The broken grain's body and collider (both removed from the world).
-    pub parent: (RigidBodyHandle, ColliderHandle),
+    pub parent: GrainHandles,
     /// The fragments' bodies and colliders, now in the world.
-    pub fragments: Vec<(RigidBodyHandle, ColliderHandle)>,
+    pub fragments: Vec<GrainHandles>,
     /// The log entry: time, stresses, strength, ids.
     pub event: BreakageEvent,
 }
@@ -167,10 +182,7 @@ struct GrainState {
     time: f64,
     dt_dirty: bool,
     /// Handles of the breakages applied during the current step.
-    replaced: Vec<(
-        (RigidBodyHandle, ColliderHandle),
-        Vec<(RigidBodyHandle, ColliderHandle)>,
-    )>,
+    replaced: Vec<(GrainHandles, Vec<GrainHandles>)>,
     mode: ContactMode,
     friction: f64,
     mass_scale: f64,
@@ -231,7 +243,7 @@ impl CrushableGrains {
         velocity: Vector,
         radius: f64,
         material: MaterialId,
-    ) -> (RigidBodyHandle, ColliderHandle) {
+    ) -> GrainHandles {
         let sphere = Sphere {
             position,
             velocity,
@@ -254,7 +266,7 @@ impl CrushableGrains {
     }
 
     /// The body and collider of grain `i` of [`Self::particles`].
-    pub fn handles(&self, i: usize) -> (RigidBodyHandle, ColliderHandle) {
+    pub fn handles(&self, i: usize) -> GrainHandles {
         (self.state.bodies[i], self.state.colliders[i])
     }
 
@@ -378,7 +390,7 @@ fn configure_world(world: &mut PhysicsWorld, dt: f64, store: &ParticleStore) {
 
 impl GrainState {
     /// Creates the body and collider of store entry `i`.
-    fn spawn(&mut self, world: &mut PhysicsWorld, i: usize) -> (RigidBodyHandle, ColliderHandle) {
+    fn spawn(&mut self, world: &mut PhysicsWorld, i: usize) -> GrainHandles {
         let p = &self.store;
         let material = &self.materials[p.material[i]];
         let body = RigidBodyBuilder::dynamic()
@@ -531,13 +543,19 @@ impl GrainState {
         if with_history {
             live.insert(key, xi);
         }
+        let siblings = p.family[i] == p.family[j] && p.family[i] != NO_FAMILY;
+        let scale = if siblings && config.release_time > 0.0 {
+            ((self.time - p.birth[i]) / config.release_time).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         Some(ContactRecord {
             particle: i,
             partner: Partner::Particle(j),
             point: p.position[i] + n * li,
             normal: n,
             overlap,
-            force: f.total,
+            force: f.total * scale,
         })
     }
 
@@ -562,7 +580,7 @@ impl GrainState {
         // r = 10 mm, 0.1 mm into a half-space, returned dist = −19.9 mm here.)
         let proj = co
             .shape()
-            .project_point(co.position(), to_rapier(&centre), false);
+            .project_point(&collider_pose(world, co), to_rapier(&centre), false);
         let to_surface = to_na(proj.point) - centre;
         let d = to_surface.norm();
         if d <= 0.0 {
@@ -769,6 +787,17 @@ impl GrainState {
     }
 }
 
+/// A collider's current world pose, from its parent body: a collider's own `position()`
+/// is synchronised only inside `step()`, so after an app moves a body it is stale
+/// (measured: after `set_translation` from z = 0.5 to 0.7 m the collider still reported
+/// 0.5 m).
+fn collider_pose(world: &PhysicsWorld, co: &Collider) -> Pose {
+    match co.parent().and_then(|h| world.bodies.get(h)) {
+        Some(rb) => *rb.position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
+        None => *co.position(),
+    }
+}
+
 /// PFC local damping of one load: each component reduced by α|F| against the velocity.
 fn local_damping(f: Vector, v: &Vector, alpha: f64) -> Vector {
     Vector::from_fn(|k, _| f[k] - alpha * f[k].abs() * v[k].signum())
@@ -806,7 +835,7 @@ impl Crushable for InWorld<'_> {
 impl GrainState {
     /// Removes each broken grain's body and collider and creates its fragments'.
     fn replace(&mut self, world: &mut PhysicsWorld, breakages: &[Breakage]) -> Vec<Vec<u64>> {
-        let parents: Vec<(RigidBodyHandle, ColliderHandle)> = breakages
+        let parents: Vec<GrainHandles> = breakages
             .iter()
             .map(|b| (self.bodies[b.index], self.colliders[b.index]))
             .collect();

@@ -22,5 +22,7 @@ mod convert;
 mod grains;
 mod hooks;
 
-pub use grains::{ContactMode, CrushableGrains, GrainBreak, GrainsConfig, StepReport};
+pub use grains::{
+    ContactMode, CrushableGrains, GrainBreak, GrainHandles, GrainsConfig, StepReport,
+};
 pub use hooks::GrainContactFilter;
