@@ -9,7 +9,7 @@
 
 use rapier3d_f64::prelude::*;
 use rapier_crush::rapier::{CrushableGrains, GrainsConfig};
-use rapier_crush::{BreakageConfig, Damping, Material, StrengthModel, Vector};
+use rapier_crush::{BreakageConfig, Damping, Material, Sphere, StrengthModel, Vector};
 
 fn main() {
     let mut world = PhysicsWorld::new();
@@ -49,7 +49,7 @@ fn main() {
                     (j as f64 - 2.5) * 2.0 * r,
                     r + layer as f64 * 2.0 * r,
                 );
-                grains.insert_grain(&mut world, x, Vector::zeros(), r, 0);
+                grains.insert_grain(&mut world, Sphere::at_rest(x, r, 0));
             }
         }
     }
@@ -70,7 +70,7 @@ fn main() {
     println!(
         "{} grains, time step {:.3e} s",
         grains.particles().len(),
-        grains.critical_time_step()
+        grains.time_step()
     );
     let mut broken = 0;
     while grains.time() < 5e-4 {

@@ -8,7 +8,7 @@ use rapier3d_f64::prelude::*;
 use rapier_crush::contact_law::hertz::HertzImpact;
 use rapier_crush::material::{effective_mass, effective_radius, EffectiveModuli};
 use rapier_crush::rapier::{ContactMode, CrushableGrains, GrainsConfig};
-use rapier_crush::{BreakageConfig, Material, StrengthModel, Vector, WallMaterial};
+use rapier_crush::{BreakageConfig, Material, Sphere, StrengthModel, Vector, WallMaterial};
 
 fn glass() -> Material {
     Material::from_young(4.8e10, 0.20, 2800.0)
@@ -50,21 +50,18 @@ fn sphere_sphere(mode: ContactMode, v: f64) -> Impact {
     let gap = 1e-6;
     grains.insert_grain(
         &mut world,
-        Vector::new(-r - gap, 0.0, 0.0),
-        Vector::new(0.5 * v, 0.0, 0.0),
-        r,
-        0,
+        Sphere {
+            velocity: Vector::new(0.5 * v, 0.0, 0.0),
+            ..Sphere::at_rest(Vector::new(-r - gap, 0.0, 0.0), r, 0)
+        },
     );
     grains.insert_grain(
         &mut world,
-        Vector::new(r + gap, 0.0, 0.0),
-        Vector::new(-0.5 * v, 0.0, 0.0),
-        r,
-        0,
+        Sphere {
+            velocity: Vector::new(-0.5 * v, 0.0, 0.0),
+            ..Sphere::at_rest(Vector::new(r + gap, 0.0, 0.0), r, 0)
+        },
     );
-    if mode == ContactMode::Native {
-        world.integration_parameters.dt = grains.critical_time_step();
-    }
     run(
         &mut grains,
         &mut world,
@@ -94,14 +91,11 @@ fn sphere_wall(mode: ContactMode, v: f64) -> Impact {
     );
     grains.insert_grain(
         &mut world,
-        Vector::new(0.0, 0.0, r + 1e-6),
-        Vector::new(0.0, 0.0, -v),
-        r,
-        0,
+        Sphere {
+            velocity: Vector::new(0.0, 0.0, -v),
+            ..Sphere::at_rest(Vector::new(0.0, 0.0, r + 1e-6), r, 0)
+        },
     );
-    if mode == ContactMode::Native {
-        world.integration_parameters.dt = grains.critical_time_step();
-    }
     run(&mut grains, &mut world, |g| -g.particles().velocity[0].z, v)
 }
 
@@ -250,13 +244,8 @@ fn grains_crush_under_a_block_inside_a_rapier_world() {
         );
         for k in 0..3 {
             let a = k as f64 * 2.0 * std::f64::consts::PI / 3.0;
-            grains.insert_grain(
-                &mut world,
-                Vector::new(2.5e-3 * a.cos(), 2.5e-3 * a.sin(), r),
-                Vector::zeros(),
-                r,
-                0,
-            );
+            let x = Vector::new(2.5e-3 * a.cos(), 2.5e-3 * a.sin(), r);
+            grains.insert_grain(&mut world, Sphere::at_rest(x, r, 0));
         }
         let (block, _) = world.insert(
             RigidBodyBuilder::dynamic()
@@ -270,9 +259,6 @@ fn grains_crush_under_a_block_inside_a_rapier_world() {
                 .can_sleep(false),
             ColliderBuilder::cuboid(6e-3, 6e-3, 5e-3).density(20_000.0),
         );
-        if mode == ContactMode::Native {
-            world.integration_parameters.dt = 1e-5;
-        }
         let mass0 = grains.particles().total_mass();
         let mut broken = Vec::new();
         for _ in 0..4000 {
@@ -334,17 +320,17 @@ fn fragments_take_the_parents_momentum_in_a_rapier_world() {
     );
     grains.insert_grain(
         &mut world,
-        Vector::new(-r, 0.0, 0.0),
-        Vector::new(1.0, 0.2, 0.0),
-        r,
-        0,
+        Sphere {
+            velocity: Vector::new(1.0, 0.2, 0.0),
+            ..Sphere::at_rest(Vector::new(-r, 0.0, 0.0), r, 0)
+        },
     );
     grains.insert_grain(
         &mut world,
-        Vector::new(r + 1e-6, 0.0, 0.0),
-        Vector::new(-1.0, 0.0, 0.1),
-        r,
-        0,
+        Sphere {
+            velocity: Vector::new(-1.0, 0.0, 0.1),
+            ..Sphere::at_rest(Vector::new(r + 1e-6, 0.0, 0.0), r, 0)
+        },
     );
     let p0 = grains.particles().momentum();
     let mut broke = false;

@@ -8,8 +8,9 @@ use crate::contact_law::{ContactLaw, ContactPair, Damping};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
-use crate::particles::{MaterialId, ParticleStore, Sphere, NO_FAMILY};
+use crate::particles::{ParticleStore, Sphere, NO_FAMILY};
 use crate::solver::timestep::rayleigh_time;
+use crate::solver::TimeStep;
 use crate::strength::StrengthModel;
 use rapier3d_f64::dynamics::{RigidBodyBuilder, RigidBodyHandle, RigidBodySet};
 use rapier3d_f64::geometry::{Collider, ColliderBuilder, ColliderHandle};
@@ -41,9 +42,9 @@ pub struct GrainsConfig {
     pub friction: f64,
     /// Damping of the Hertz contacts (viscous, local or none). Default: none.
     pub damping: Damping,
-    /// Time step as a fraction of the smallest grain's Rayleigh time (Hertz mode; the
-    /// world's `dt` is set to it whenever the grains change). Default 0.2.
-    pub safety: f64,
+    /// The time-step rule: a fraction of the smallest grain's Rayleigh time, or fixed.
+    /// The world's `dt` is set from it whenever the grains change. Default: 0.2 T_R.
+    pub time_step: TimeStep,
     /// Inertial-mass multiplier for every grain (density scaling, ≥ 1). Default 1.
     pub mass_scale: f64,
     /// The material of every non-grain collider the grains touch. Default: rigid.
@@ -60,7 +61,7 @@ impl Default for GrainsConfig {
             mode: ContactMode::Hertz,
             friction: 0.5,
             damping: Damping::None,
-            safety: 0.2,
+            time_step: TimeStep::Safety(0.2),
             mass_scale: 1.0,
             wall_material: WallMaterial::Rigid,
             release_time: 0.0,
@@ -95,7 +96,13 @@ impl GrainsConfig {
 
     /// Sets the time-step safety factor (fraction of the Rayleigh time).
     pub fn with_safety(mut self, safety: f64) -> Self {
-        self.safety = safety;
+        self.time_step = TimeStep::Safety(safety);
+        self
+    }
+
+    /// Sets the time-step rule.
+    pub fn with_time_step(mut self, time_step: TimeStep) -> Self {
+        self.time_step = time_step;
         self
     }
 }
@@ -137,7 +144,7 @@ struct Reaction {
 /// ```
 /// use rapier3d_f64::prelude::*;
 /// use rapier_crush::rapier::{CrushableGrains, GrainsConfig};
-/// use rapier_crush::{BreakageConfig, Material, StrengthModel, Vector};
+/// use rapier_crush::{BreakageConfig, Material, Sphere, StrengthModel, Vector};
 ///
 /// let mut world = PhysicsWorld::new();
 /// world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -9.81);
@@ -151,7 +158,7 @@ struct Reaction {
 ///     Some((StrengthModel::weibull(3.3, 37.5e6, 2e-3), BreakageConfig::default())),
 ///     7,
 /// );
-/// let (_body, _collider) = grains.insert_grain(&mut world, Vector::new(0.0, 0.0, 1e-3), Vector::zeros(), 1e-3, 0);
+/// let (_body, _collider) = grains.insert_grain(&mut world, Sphere::at_rest(Vector::new(0.0, 0.0, 1e-3), 1e-3, 0));
 /// for _ in 0..100 {
 ///     let report = grains.step(&mut world, &(), &());
 ///     assert!(report.broken.is_empty()); // a grain resting on the ground does not break
@@ -175,6 +182,8 @@ struct GrainState {
     /// Non-grain colliders the grains have touched, numbered as walls for the layer.
     others: Vec<ColliderHandle>,
     other_index: HashMap<ColliderHandle, usize>,
+    /// Materials of non-grain colliders that are not the default.
+    wall_materials: HashMap<ColliderHandle, WallMaterial>,
     contacts: Vec<ContactRecord>,
     /// Tangential displacement by (grain id, partner key); only with friction.
     history: HashMap<(u64, u64), Vector>,
@@ -212,6 +221,7 @@ impl CrushableGrains {
                 index: HashMap::new(),
                 others: Vec::new(),
                 other_index: HashMap::new(),
+                wall_materials: HashMap::new(),
                 contacts: Vec::new(),
                 history: HashMap::new(),
                 reactions: Vec::new(),
@@ -233,24 +243,10 @@ impl CrushableGrains {
         }
     }
 
-    /// Creates a grain: a dynamic body with one ball collider of radius `radius` (m) at
-    /// `position` (m) moving at `velocity` (m/s), of material `material`. It never sleeps
-    /// and has no CCD (grains move far less than their size per step).
-    pub fn insert_grain(
-        &mut self,
-        world: &mut PhysicsWorld,
-        position: Vector,
-        velocity: Vector,
-        radius: f64,
-        material: MaterialId,
-    ) -> GrainHandles {
-        let sphere = Sphere {
-            position,
-            velocity,
-            angular_velocity: Vector::zeros(),
-            radius,
-            material,
-        };
+    /// Creates a grain: a dynamic body with one ball collider for `sphere` (position,
+    /// velocity, spin, radius, material index). It never sleeps and has no CCD (grains
+    /// move far less than their size per step).
+    pub fn insert_grain(&mut self, world: &mut PhysicsWorld, sphere: Sphere) -> GrainHandles {
         let i = self.state.store.push(sphere, &self.materials);
         let handles = self.state.spawn(world, i);
         if let Some(layer) = &mut self.layer {
@@ -296,15 +292,26 @@ impl CrushableGrains {
         self.state.time
     }
 
-    /// The time step the grains need (s): `safety` × the smallest Rayleigh time.
-    pub fn critical_time_step(&self) -> f64 {
+    /// The time step the grains are run at (s): `safety` × the smallest Rayleigh time,
+    /// or the fixed step.
+    pub fn time_step(&self) -> f64 {
+        let safety = match self.config.time_step {
+            TimeStep::Fixed(dt) => return dt,
+            TimeStep::Safety(s) => s,
+        };
         let p = &self.state.store;
         (0..p.len())
             .map(|i| {
-                self.config.safety
-                    * rayleigh_time(p.radius[i], &self.materials[p.material[i]], p.mass_scale[i])
+                safety * rayleigh_time(p.radius[i], &self.materials[p.material[i]], p.mass_scale[i])
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Gives a non-grain collider an elastic material (the default is
+    /// [`GrainsConfig::wall_material`]). The friction of grain contacts with it is the
+    /// collider's own friction coefficient.
+    pub fn set_collider_material(&mut self, collider: ColliderHandle, material: WallMaterial) {
+        self.state.wall_materials.insert(collider, material);
     }
 
     /// Advances the world by one step: in Hertz mode, first applies the contact forces
@@ -319,8 +326,12 @@ impl CrushableGrains {
         events: &dyn EventHandler,
     ) -> StepReport {
         if self.state.dt_dirty {
-            if self.config.mode == ContactMode::Hertz && !self.state.store.is_empty() {
-                configure_world(world, self.critical_time_step(), &self.state.store);
+            if !self.state.store.is_empty() {
+                let dt = self.time_step();
+                match self.config.mode {
+                    ContactMode::Hertz => configure_world(world, dt, &self.state.store),
+                    ContactMode::Native => world.integration_parameters.dt = dt,
+                }
             }
             self.state.dt_dirty = false;
         }
@@ -462,28 +473,12 @@ impl GrainState {
                     with_history,
                     &mut live,
                 ),
-                (Some(i), None) => self.grain_other(
-                    world,
-                    i,
-                    b,
-                    materials,
-                    config,
-                    law,
-                    dt,
-                    with_history,
-                    &mut live,
-                ),
-                (None, Some(j)) => self.grain_other(
-                    world,
-                    j,
-                    a,
-                    materials,
-                    config,
-                    law,
-                    dt,
-                    with_history,
-                    &mut live,
-                ),
+                (Some(i), None) => {
+                    self.grain_other(world, i, b, materials, config, law, dt, &mut live)
+                }
+                (None, Some(j)) => {
+                    self.grain_other(world, j, a, materials, config, law, dt, &mut live)
+                }
                 (None, None) => None,
             };
             if let Some(r) = record {
@@ -569,7 +564,6 @@ impl GrainState {
         config: &GrainsConfig,
         law: &ContactLaw,
         dt: f64,
-        with_history: bool,
         live: &mut HashMap<(u64, u64), Vector>,
     ) -> Option<ContactRecord> {
         let co = world.colliders.get(other)?;
@@ -604,13 +598,19 @@ impl GrainState {
                 to_na(rb.velocity_at_point(to_rapier(&point)))
             });
         let v_rel = v_other - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
-        let em = EffectiveModuli::with_wall(&materials[p.material[i]], &config.wall_material);
+        let wall = self
+            .wall_materials
+            .get(&other)
+            .unwrap_or(&config.wall_material);
+        let em = EffectiveModuli::with_wall(&materials[p.material[i]], wall);
+        let friction = co.friction();
+        let with_history = friction > 0.0;
         let pair = ContactPair {
             e_eff: em.young,
             g_eff: em.shear,
             r_eff: ri,
             m_eff: p.inertial_mass(i),
-            friction: config.friction,
+            friction,
         };
         let k = self.other(other);
         let key = (self.store.id[i], u64::MAX - k as u64);
