@@ -349,3 +349,120 @@ fn fragments_take_the_parents_momentum_in_a_rapier_world() {
         "{p0:?} → {p1:?}"
     );
 }
+
+/// Runs a scenario text through one solver variant.
+fn impact_summary(text: &str, solver: &str) -> rapier_crush::scene::ImpactSummary {
+    use rapier_crush::scenario::{Kind, Scenario};
+    let text = text.replacen(
+        "\"solver\": \"dem\"",
+        &format!("\"solver\": \"{solver}\""),
+        1,
+    );
+    let s = Scenario::from_json(&text).unwrap();
+    let Kind::Impact(spec) = &s.kind else {
+        panic!("not an impact scenario")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let config = s.common.dem_config();
+    match solver {
+        "dem" => rapier_crush::scene::run_impact(&setup, config).unwrap(),
+        "rapier-hertz" => {
+            rapier_crush::scene::run_impact_rapier(&setup, config, ContactMode::Hertz).unwrap()
+        }
+        _ => rapier_crush::scene::run_impact_rapier(&setup, config, ContactMode::Native).unwrap(),
+    }
+}
+
+/// The shipped head-on impact scenario (glass, 10 m/s each) through all three variants:
+/// `dem` and `rapier-hertz` agree with each other and with Hertz theory within 1 %;
+/// `rapier-native`'s departure is printed.
+#[test]
+fn the_impact_scenario_agrees_between_dem_and_rapier_hertz() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/impact_two_spheres.json"
+    ))
+    .unwrap();
+    let g = Material::new(2.0e10, 0.2, 2800.0);
+    let (r, v) = (0.01, 20.0);
+    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let theory = HertzImpact::new(
+        effective_mass(m, m),
+        effective_radius(r, r),
+        EffectiveModuli::between(&g, &g).young,
+        v,
+    );
+    let dem = impact_summary(&text, "dem");
+    let hertz = impact_summary(&text, "rapier-hertz");
+    let native = impact_summary(&text, "rapier-native");
+    let (a, b) = (&dem.contacts[0], &hertz.contacts[0]);
+    for (name, x, y, t) in [
+        ("duration", a.duration, b.duration, theory.duration),
+        (
+            "max overlap",
+            a.max_overlap,
+            b.max_overlap,
+            theory.max_overlap,
+        ),
+        (
+            "max force",
+            a.max_normal_force,
+            b.max_normal_force,
+            theory.max_force,
+        ),
+    ] {
+        assert!(rel(x, t) < 0.01, "dem {name} {x:e} vs theory {t:e}");
+        assert!(
+            rel(y, t) < 0.01,
+            "rapier-hertz {name} {y:e} vs theory {t:e}"
+        );
+        assert!(rel(x, y) < 0.01, "{name}: dem {x:e} vs rapier-hertz {y:e}");
+    }
+    let rebound = |s: &rapier_crush::scene::ImpactSummary| s.particles[1].velocity[0] / 10.0;
+    assert!((rebound(&dem) - 1.0).abs() < 1e-3);
+    assert!((rebound(&hertz) - 1.0).abs() < 1e-2);
+    let c = native.contacts.first();
+    eprintln!(
+        "rapier-native: {} contact episodes, first duration {:.3e} s (Hertz {:.3e}), peak force {:.3e} N (Hertz {:.3e}), rebound ratio {:.3}",
+        native.contacts.len(),
+        c.map_or(f64::NAN, |c| c.duration),
+        theory.duration,
+        c.map_or(f64::NAN, |c| c.max_normal_force),
+        theory.max_force,
+        rebound(&native)
+    );
+}
+
+/// An oblique frictional impact on a plane (Chung & Ooi test 4 kind: 45°, μ = 0.3):
+/// the rebound velocity and spin of `rapier-hertz` agree with `dem` within 1 %.
+#[test]
+fn an_oblique_frictional_impact_agrees_between_dem_and_rapier_hertz() {
+    let text = r#"{
+      "kind": "impact", "solver": "dem",
+      "materials": { "al": { "shear_modulus": 2.692e10, "poisson_ratio": 0.3, "density": 2699.0 } },
+      "friction": { "particle": 0.0, "wall": 0.3 },
+      "damping": { "model": "none" },
+      "time_step": { "safety": 0.02 },
+      "duration": 1.0e-3,
+      "particles": [ { "material": "al", "radius": 0.1, "position": [0.0, 0.0, 0.10001], "velocity": [3.9, 0.0, -3.9] } ],
+      "walls": [ { "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "rigid" } ]
+    }"#;
+    let dem = impact_summary(text, "dem");
+    let hertz = impact_summary(text, "rapier-hertz");
+    let (a, b) = (&dem.particles[0], &hertz.particles[0]);
+    assert!(dem.contacts[0].ended && hertz.contacts[0].ended);
+    for k in [0, 2] {
+        assert!(
+            rel(a.velocity[k], b.velocity[k]) < 0.01,
+            "v[{k}]: {a:?} vs {b:?}"
+        );
+    }
+    assert!(
+        a.angular_velocity[1].abs() > 1.0,
+        "friction must spin the sphere: {a:?}"
+    );
+    assert!(
+        rel(a.angular_velocity[1], b.angular_velocity[1]) < 0.01,
+        "ω: {a:?} vs {b:?}"
+    );
+}

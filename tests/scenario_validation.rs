@@ -108,17 +108,33 @@ fn unknown_material_and_reserved_name_are_rejected() {
 
 #[test]
 fn unavailable_solver_is_named() {
-    let text = with(
-        "\"kind\": \"impact\",",
-        "\"kind\": \"impact\", \"solver\": \"rapier-hertz\",",
-    );
-    let (field, _) = error_of(&text);
-    assert_eq!(field, "solver");
     let (field, _) = error_of(&with(
         "\"kind\": \"impact\",",
         "\"kind\": \"impact\", \"solver\": \"pfc\",",
     ));
     assert_eq!(field, "solver");
+}
+
+#[test]
+fn rapier_solvers_run_impacts_with_plane_walls_only() {
+    for solver in ["rapier-hertz", "rapier-native"] {
+        let text = with(
+            "\"kind\": \"impact\",",
+            &format!("\"kind\": \"impact\", \"solver\": \"{solver}\","),
+        );
+        if cfg!(feature = "rapier") {
+            Scenario::from_json(&text).unwrap();
+            let cylinder = text.replacen(
+                "{ \"type\": \"plane\", \"point\": [0, 0, 0], \"normal\": [0, 0, 1], \"material\": \"rigid\" }",
+                "{ \"type\": \"plane\", \"point\": [0, 0, 0], \"normal\": [0, 0, 1], \"material\": \"rigid\" }, { \"type\": \"cylinder\", \"axis_point\": [0, 0, 0], \"axis\": [0, 0, 1], \"radius\": 0.1, \"material\": \"rigid\" }",
+                1,
+            );
+            let (field, msg) = error_of(&cylinder);
+            assert_eq!(field, "walls[1].type", "{msg}");
+        } else {
+            assert_eq!(error_of(&text).0, "solver");
+        }
+    }
 }
 
 #[test]

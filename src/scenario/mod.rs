@@ -136,19 +136,50 @@ impl Scenario {
     /// Checks everything that can be checked without running.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.common.validate()?;
-        if self.common.solver != SolverKind::Dem {
-            return Err(ScenarioError::invalid(
-                "solver",
-                format!(
-                    "{} is not available in this build yet; use \"dem\"",
-                    serde_json::to_string(&self.common.solver).unwrap_or_default()
-                ),
-            ));
-        }
+        self.check_solver()?;
         match &self.kind {
             Kind::Impact(spec) => spec.setup(&self.common).map(|_| ()),
             Kind::SingleParticle(spec) => spec.setup(&self.common).map(|_| ()),
             Kind::Oedometer(spec) => spec.setup(&self.common).map(|_| ()),
+        }
+    }
+
+    /// Whether the chosen solver variant can run this scenario: the rapier variants need
+    /// the `rapier` feature, and in this version they run impact scenes with plane walls.
+    fn check_solver(&self) -> Result<(), ScenarioError> {
+        let solver = self.common.solver;
+        if solver == SolverKind::Dem {
+            return Ok(());
+        }
+        let name = serde_json::to_string(&solver).unwrap_or_default();
+        if !cfg!(feature = "rapier") {
+            return Err(ScenarioError::invalid(
+                "solver",
+                format!("{name} needs the `rapier` feature, which this build lacks; use \"dem\""),
+            ));
+        }
+        match &self.kind {
+            Kind::Impact(spec) => match spec
+                .walls
+                .iter()
+                .position(|w| !matches!(w, impact::WallGeometrySpec::Plane { .. }))
+            {
+                Some(k) => Err(ScenarioError::invalid(
+                    format!("walls[{k}].type"),
+                    format!("only \"plane\" walls are available with solver {name}"),
+                )),
+                None => Ok(()),
+            },
+            Kind::SingleParticle(_) | Kind::Oedometer(_) => Err(ScenarioError::invalid(
+                "solver",
+                format!(
+                    "{name} runs impact scenarios only in this version; use \"dem\" for {} scenarios",
+                    match self.kind {
+                        Kind::SingleParticle(_) => "single_particle",
+                        _ => "oedometer",
+                    }
+                ),
+            )),
         }
     }
 

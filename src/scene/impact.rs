@@ -4,7 +4,8 @@
 
 use super::error::SceneError;
 use crate::contacts::{ContactSource, Partner};
-use crate::math::Matrix;
+use crate::math::{Matrix, Vector};
+use crate::particles::ParticleStore;
 use crate::scenario::ImpactSetup;
 use crate::solver::{DemConfig, DemSolver};
 use crate::stress::{octahedral_shear, particle_stresses};
@@ -12,7 +13,7 @@ use serde::Serialize;
 use std::collections::HashMap;
 
 /// How often (in steps) the state is checked for non-finite values.
-const FINITE_CHECK_INTERVAL: u64 = 1000;
+pub(super) const FINITE_CHECK_INTERVAL: u64 = 1000;
 
 /// One contact from first touch to separation.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -74,7 +75,7 @@ pub struct WallOutcome {
     pub max_force: f64,
 }
 
-struct Open {
+pub(super) struct Open {
     episode: usize,
     overlap: f64,
     separation_speed: f64,
@@ -106,7 +107,15 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         if dem.steps() % FINITE_CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
         }
-        track_contacts(&dem, &mut episodes, &mut open);
+        let walls = dem.walls();
+        track_contacts(
+            (dem.time(), dem.dt()),
+            dem.particles(),
+            &dem,
+            &|w| walls[w].velocity,
+            &mut episodes,
+            &mut open,
+        );
         particle_stresses(dem.particles(), &dem, &mut stresses);
         for (q, s) in max_q.iter_mut().zip(&stresses) {
             *q = q.max(octahedral_shear(s));
@@ -114,10 +123,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
     }
     dem.check_finite().map_err(SceneError::Unstable)?;
     dem.check_contained().map_err(SceneError::Unstable)?;
-    for o in open.values() {
-        let e = &mut episodes[o.episode];
-        e.duration = dem.time() - e.start_time;
-    }
+    close_open_episodes(&mut episodes, &open, dem.time());
     let p = dem.particles();
     Ok(ImpactSummary {
         time_step: dem.dt(),
@@ -143,31 +149,46 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
     })
 }
 
+/// Gives the episodes still open at the end of the run (time `t`, s) their duration so
+/// far.
+pub(super) fn close_open_episodes(
+    episodes: &mut [ContactEpisode],
+    open: &HashMap<(usize, Partner), Open>,
+    t: f64,
+) {
+    for o in open.values() {
+        let e = &mut episodes[o.episode];
+        e.duration = t - e.start_time;
+    }
+}
+
 /// Opens, updates and closes contact episodes after a step. Touch and separation times
 /// are placed inside the step by extrapolating the overlap linearly with the normal
 /// relative speed, which is exact to O(dt²) because the Hertz force vanishes at δ = 0.
-fn track_contacts(
-    dem: &DemSolver,
+pub(super) fn track_contacts(
+    (t, dt): (f64, f64),
+    p: &ParticleStore,
+    contacts: &dyn ContactSource,
+    wall_velocity: &dyn Fn(usize) -> Vector,
     episodes: &mut Vec<ContactEpisode>,
     open: &mut HashMap<(usize, Partner), Open>,
 ) {
-    let (t, p) = (dem.time(), dem.particles());
     for o in open.values_mut() {
         o.seen = false;
     }
-    dem.for_each_contact(&mut |c| {
+    contacts.for_each_contact(&mut |c| {
         let partner_velocity = match c.partner {
             Partner::Particle(j) => p.velocity[j],
-            Partner::Wall(w) => dem.walls()[w].velocity,
+            Partner::Wall(w) => wall_velocity(w),
         };
         // Rotation adds nothing along n for spheres: ω × (l n) ⊥ n.
         let separation_speed = (partner_velocity - p.velocity[c.particle]).dot(&c.normal);
         let normal_force = -c.force.dot(&c.normal);
         let o = open.entry((c.particle, c.partner)).or_insert_with(|| {
             let start = if separation_speed < 0.0 {
-                t - (c.overlap / -separation_speed).min(dem.dt())
+                t - (c.overlap / -separation_speed).min(dt)
             } else {
-                t - 0.5 * dem.dt()
+                t - 0.5 * dt
             };
             episodes.push(ContactEpisode {
                 particle: c.particle,
@@ -204,11 +225,11 @@ fn track_contacts(
             return true;
         }
         let e = &mut episodes[o.episode];
-        let last = t - dem.dt();
+        let last = t - dt;
         let end = if o.separation_speed > 0.0 {
-            last + (o.overlap / o.separation_speed).min(dem.dt())
+            last + (o.overlap / o.separation_speed).min(dt)
         } else {
-            last + 0.5 * dem.dt()
+            last + 0.5 * dt
         };
         e.duration = end - e.start_time;
         e.ended = true;

@@ -2,6 +2,8 @@
 
 mod error;
 mod impact;
+#[cfg(feature = "rapier")]
+mod impact_rapier;
 mod oedometer;
 mod platen;
 mod preparation;
@@ -9,6 +11,8 @@ mod single_particle;
 
 pub use error::SceneError;
 pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, WallOutcome};
+#[cfg(feature = "rapier")]
+pub use impact_rapier::run_impact_rapier;
 pub use oedometer::{run_oedometer, OedometerRun, OedometerSummary, Stage, CHECKPOINT_FILE};
 pub use platen::PlatenServo;
 pub use preparation::{

@@ -5,8 +5,11 @@ mod bench;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rapier_crush::io::{create_run_dir, write_json};
-use rapier_crush::scenario::{Kind, Scenario};
-use rapier_crush::scene::{run_impact, run_single_particle, OedometerRun, OedometerSummary};
+use rapier_crush::rapier::ContactMode;
+use rapier_crush::scenario::{Kind, Scenario, SolverKind};
+use rapier_crush::scene::{
+    run_impact, run_impact_rapier, run_single_particle, OedometerRun, OedometerSummary,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -116,7 +119,12 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
         Kind::Impact(spec) => {
             let setup = spec.setup(&s.common)?;
             let started = std::time::Instant::now();
-            let summary = run_impact(&setup, s.common.dem_config())?;
+            let config = s.common.dem_config();
+            let summary = match s.common.solver {
+                SolverKind::Dem => run_impact(&setup, config)?,
+                SolverKind::RapierHertz => run_impact_rapier(&setup, config, ContactMode::Hertz)?,
+                SolverKind::RapierNative => run_impact_rapier(&setup, config, ContactMode::Native)?,
+            };
             write_json(&dir.join("summary.json"), &summary)?;
             eprintln!(
                 "impact: {} steps of {:.3e} s, {} contact episodes, {:.2} s wall",

@@ -1,0 +1,192 @@
+//! The impact scene through the rapier variants (`rapier-hertz`, `rapier-native`): the
+//! same setup and the same summary as [`run_impact`](super::run_impact), with the
+//! spheres as [`CrushableGrains`] in a rapier world and each plane wall as a half-space
+//! collider on a fixed or velocity-driven kinematic body.
+
+use super::error::SceneError;
+use super::impact::{
+    close_open_episodes, track_contacts, ContactEpisode, ImpactSummary, Open, ParticleOutcome,
+    WallOutcome, FINITE_CHECK_INTERVAL,
+};
+use crate::contacts::{ContactRecord, ContactSource, Partner};
+use crate::math::{Matrix, Vector};
+use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
+use crate::scenario::ImpactSetup;
+use crate::solver::DemConfig;
+use crate::stress::{octahedral_shear, particle_stresses};
+use crate::walls::WallShape;
+use rapier3d_f64::dynamics::RigidBodyBuilder;
+use rapier3d_f64::geometry::{ColliderBuilder, ColliderHandle};
+use rapier3d_f64::pipeline::PhysicsWorld;
+use std::collections::HashMap;
+
+/// The grains' contacts with their walls numbered as in the scenario.
+struct ScenarioWalls<'a> {
+    grains: &'a CrushableGrains,
+    /// Scenario wall index of each collider.
+    wall_of: &'a HashMap<ColliderHandle, usize>,
+}
+
+impl ContactSource for ScenarioWalls<'_> {
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
+        for c in self.grains.contacts() {
+            let partner = match c.partner {
+                Partner::Wall(k) => match self
+                    .grains
+                    .other_collider(k)
+                    .and_then(|h| self.wall_of.get(&h))
+                {
+                    Some(&w) => Partner::Wall(w),
+                    None => continue,
+                },
+                p => p,
+            };
+            f(&ContactRecord { partner, ..*c });
+        }
+    }
+}
+
+fn to_rapier(v: &Vector) -> rapier3d_f64::math::Vector {
+    rapier3d_f64::math::Vector::new(v.x, v.y, v.z)
+}
+
+/// Runs an impact setup through a rapier variant. Only plane walls are available (a
+/// rapier half-space); the scenario validation rejects the others for these solvers.
+pub fn run_impact_rapier(
+    setup: &ImpactSetup,
+    config: DemConfig,
+    mode: ContactMode,
+) -> Result<ImpactSummary, SceneError> {
+    let mut world = PhysicsWorld::new();
+    world.gravity = to_rapier(&config.gravity);
+    let mut grains = CrushableGrains::new(
+        setup.materials.clone(),
+        GrainsConfig {
+            mode,
+            friction: config.particle_friction,
+            damping: config.damping,
+            time_step: config.time_step,
+            ..GrainsConfig::default()
+        },
+        None,
+        0,
+    );
+    let mut wall_of = HashMap::new();
+    for (w, wall) in setup.walls.iter().enumerate() {
+        let WallShape::Plane { point, normal } = wall.shape else {
+            return Err(SceneError::Unstable(format!(
+                "walls[{w}]: only plane walls are available with the rapier solvers"
+            )));
+        };
+        let body = if wall.velocity == Vector::zeros() {
+            RigidBodyBuilder::fixed()
+        } else {
+            RigidBodyBuilder::kinematic_velocity_based().linvel(to_rapier(&wall.velocity))
+        };
+        let body = world.insert_body(body.translation(to_rapier(&point)));
+        let shape = ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(to_rapier(&normal)))
+            .friction(wall.friction);
+        let collider = world.insert_collider(shape, Some(body));
+        grains.set_collider_material(collider, wall.material);
+        wall_of.insert(collider, w);
+    }
+    for s in &setup.spheres {
+        grains.insert_grain(&mut world, *s);
+    }
+    let ke0 = grains.particles().kinetic_energy();
+    let (mut episodes, mut open): (Vec<ContactEpisode>, HashMap<(usize, Partner), Open>) =
+        (Vec::new(), HashMap::new());
+    let mut stresses: Vec<Matrix> = Vec::new();
+    let mut max_q = vec![0.0_f64; setup.spheres.len()];
+    let mut max_wall_force = vec![0.0_f64; setup.walls.len()];
+    let mut wall_force = vec![Vector::zeros(); setup.walls.len()];
+    let mut steps = 0_u64;
+    while grains.time() < setup.duration {
+        grains.step(&mut world, &(), &());
+        steps += 1;
+        let contacts = ScenarioWalls {
+            grains: &grains,
+            wall_of: &wall_of,
+        };
+        wall_force.fill(Vector::zeros());
+        contacts.for_each_contact(&mut |c| {
+            if let Partner::Wall(w) = c.partner {
+                wall_force[w] -= c.force;
+            }
+        });
+        for (m, f) in max_wall_force.iter_mut().zip(&wall_force) {
+            *m = m.max(f.norm());
+        }
+        if steps % FINITE_CHECK_INTERVAL == 0 {
+            check_finite(&grains)?;
+        }
+        let dt = world.integration_parameters.dt;
+        track_contacts(
+            (grains.time(), dt),
+            grains.particles(),
+            &contacts,
+            &|w| setup.walls[w].velocity,
+            &mut episodes,
+            &mut open,
+        );
+        particle_stresses(grains.particles(), &contacts, &mut stresses);
+        for (q, s) in max_q.iter_mut().zip(&stresses) {
+            *q = q.max(octahedral_shear(s));
+        }
+    }
+    check_finite(&grains)?;
+    check_contained(&grains, setup)?;
+    close_open_episodes(&mut episodes, &open, grains.time());
+    let p = grains.particles();
+    Ok(ImpactSummary {
+        time_step: world.integration_parameters.dt,
+        steps,
+        contacts: episodes,
+        particles: (0..p.len())
+            .map(|i| ParticleOutcome {
+                velocity: p.velocity[i].into(),
+                angular_velocity: p.angular_velocity[i].into(),
+                max_octahedral_shear: max_q[i],
+            })
+            .collect(),
+        walls: wall_force
+            .iter()
+            .zip(max_wall_force)
+            .map(|(f, max_force)| WallOutcome {
+                final_force: (*f).into(),
+                max_force,
+            })
+            .collect(),
+        kinetic_energy: [ke0, p.kinetic_energy()],
+    })
+}
+
+fn check_finite(grains: &CrushableGrains) -> Result<(), SceneError> {
+    let p = grains.particles();
+    match (0..p.len()).find(|&i| {
+        !(p.position[i].iter().all(|v| v.is_finite())
+            && p.velocity[i].iter().all(|v| v.is_finite()))
+    }) {
+        Some(i) => Err(SceneError::Unstable(format!(
+            "particle {i} has a non-finite state at t = {:.6e} s",
+            grains.time()
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Every centre on the particles' side of every wall, the walls moved to the end time.
+fn check_contained(grains: &CrushableGrains, setup: &ImpactSetup) -> Result<(), SceneError> {
+    let p = grains.particles();
+    for (w, wall) in setup.walls.iter().enumerate() {
+        let mut shape = wall.shape;
+        shape.translate(&(wall.velocity * grains.time()));
+        if let Some(i) = (0..p.len()).find(|&i| shape.is_crossed_by(&p.position[i])) {
+            return Err(SceneError::Unstable(format!(
+                "particle {i} has crossed wall {w} at t = {:.6e} s",
+                grains.time()
+            )));
+        }
+    }
+    Ok(())
+}
