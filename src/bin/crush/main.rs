@@ -95,6 +95,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Resume { dir, threads } => {
             set_threads(threads)?;
             let mut run = OedometerRun::resume(&dir)?;
+            if run.summary().complete {
+                eprintln!("{} is already complete; nothing to resume", dir.display());
+                return Ok(());
+            }
             eprintln!(
                 "resuming {} after {} recorded levels",
                 dir.display(),
