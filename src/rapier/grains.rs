@@ -327,11 +327,7 @@ impl CrushableGrains {
     ) -> StepReport {
         if self.state.dt_dirty {
             if !self.state.store.is_empty() {
-                let dt = self.time_step();
-                match self.config.mode {
-                    ContactMode::Hertz => configure_world(world, dt, &self.state.store),
-                    ContactMode::Native => world.integration_parameters.dt = dt,
-                }
+                configure_world(world, self.time_step(), &self.state.store, self.config.mode);
             }
             self.state.dt_dirty = false;
         }
@@ -387,16 +383,22 @@ impl CrushableGrains {
 }
 
 /// Sets the integration parameters a grain simulation needs: the step, and a length unit
-/// of one smallest radius so that the prediction distance (0.1 r_min, the DEM skin) and
-/// speed caps suit millimetre grains instead of metre-sized game objects.
-fn configure_world(world: &mut PhysicsWorld, dt: f64, store: &ParticleStore) {
+/// of one smallest radius, because every `normalized_*` parameter is scaled by it and the
+/// defaults (made for metre-sized game objects) give millimetre grains a prediction
+/// distance of several diameters (measured: rapier-native did not finish one step of
+/// 2,000 grains of r = 0.5 mm in 60 s with the default length unit of 1 m). In Hertz
+/// mode the prediction distance is the DEM skin (0.1 r_min), speeds are not capped and
+/// one solver iteration suffices, since rapier solves no grain contact.
+fn configure_world(world: &mut PhysicsWorld, dt: f64, store: &ParticleStore, mode: ContactMode) {
     let r_min = store.radius.iter().copied().fold(f64::INFINITY, f64::min);
     let p = &mut world.integration_parameters;
     p.dt = dt;
     p.length_unit = r_min;
-    p.normalized_prediction_distance = 0.1;
-    p.normalized_max_linear_velocity = f64::MAX;
-    p.num_solver_iterations = 1;
+    if mode == ContactMode::Hertz {
+        p.normalized_prediction_distance = 0.1;
+        p.normalized_max_linear_velocity = f64::MAX;
+        p.num_solver_iterations = 1;
+    }
 }
 
 impl GrainState {

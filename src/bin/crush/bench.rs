@@ -7,7 +7,10 @@
 //! * `poly20k`: 20,000 polydisperse spheres (d = 0.25–1.25 mm, size ratio 5) grown by
 //!   radius expansion to a dense pack with locked-in stress, stepped with the walls fixed;
 //! * `peer20k`: the peers' exact 20,000-sphere packing (`packing20k.txt`), with gravity
-//!   and a servo platen, as in `in.bench20k`.
+//!   and a servo platen, as in `in.bench20k`;
+//! * `variants2k`, `variants20k`: 2,000 or 20,000 grains settled in a box under gravity,
+//!   then the same state stepped by `dem`, `rapier-hertz` and `rapier-native` (one
+//!   thread each: rapier is built without its `parallel` feature).
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -117,6 +120,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "peer20k: skipped, {} not found",
                 args.peer_packing.display()
             );
+        }
+    }
+    for (name, n, dem_steps, rapier_steps) in [
+        ("variants2k", 2_000, 2_000, 500),
+        ("variants20k", 20_000, 1_000, 100),
+    ] {
+        if wants(name) {
+            eprintln!("{name}: settling {n} grains in a box (untimed)…");
+            for f in in_pool(1, || variants(n, dem_steps, rapier_steps))? {
+                print_figure(&f);
+                figures.push(f);
+            }
         }
     }
     if let Some(path) = &args.json {
@@ -631,4 +646,141 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
             Ok(())
         },
     )
+}
+
+/// `variants2k` / `variants20k`: `n` quartz grains (r = 0.5 mm) settled under gravity in
+/// a box of five planes, then the same state stepped by `dem`, `rapier-hertz` and
+/// `rapier-native` (the box as half-space colliders). Rapier's windows are shorter.
+fn variants(n: usize, dem_steps: u64, rapier_steps: u64) -> Result<Vec<Figure>> {
+    let r = 0.5e-3;
+    let side = (n as f64).cbrt().ceil() as usize;
+    // Slightly closer than touching: every lattice neighbour starts in contact.
+    let spacing = 1.999 * r;
+    let width = side as f64 * spacing;
+    let config = DemConfig::default()
+        .with_gravity(Vector::new(0.0, 0.0, -9.81))
+        .with_friction(0.5)
+        .with_damping(Damping::Local { alpha: 0.7 });
+    let mut dem = DemSolver::new(vec![QUARTZ], config);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
+    for k in 0..n {
+        let (i, j, l) = (k % side, (k / side) % side, k / (side * side));
+        let jitter = Vector::new(rng.random(), rng.random(), 0.0) * (0.02 * r);
+        let x = Vector::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5) * spacing + jitter;
+        dem.add_particle(Sphere::at_rest(x, r, 0));
+    }
+    let planes = box_planes(width);
+    for &(point, normal) in &planes {
+        dem.add_wall(Wall::new(WallShape::Plane { point, normal }));
+    }
+    // Let the lattice relax its initial overlaps (untimed).
+    for _ in 0..3000 {
+        dem.step();
+    }
+    eprintln!("  settled: {} contacts", contacts(&dem));
+    let case = format!("var{}k", n / 1000);
+    let mut out = vec![hold(dem.clone(), &case, "dem, gravity box", dem_steps, 1)?];
+    eprintln!("  dem window done");
+    for (mode, phase) in [
+        (
+            rapier_crush::rapier::ContactMode::Hertz,
+            "rapier-hertz, gravity box",
+        ),
+        (
+            rapier_crush::rapier::ContactMode::Native,
+            "rapier-native, gravity box",
+        ),
+    ] {
+        out.push(rapier_window(
+            &dem,
+            &planes,
+            mode,
+            &case,
+            phase,
+            rapier_steps,
+        )?);
+    }
+    Ok(out)
+}
+
+/// The floor and four sides of an open box `width` wide, as (point, inward normal).
+fn box_planes(width: f64) -> [(Vector, Vector); 5] {
+    [
+        (Vector::zeros(), Vector::z()),
+        (Vector::zeros(), Vector::x()),
+        (Vector::new(width, 0.0, 0.0), -Vector::x()),
+        (Vector::zeros(), Vector::y()),
+        (Vector::new(0.0, width, 0.0), -Vector::y()),
+    ]
+}
+
+/// Steps the state of `dem` through a rapier variant and times the window.
+fn rapier_window(
+    dem: &DemSolver,
+    planes: &[(Vector, Vector)],
+    mode: rapier_crush::rapier::ContactMode,
+    case: &str,
+    phase: &str,
+    steps: u64,
+) -> Result<Figure> {
+    use rapier3d_f64::prelude::*;
+    let v = |x: &rapier_crush::Vector| rapier3d_f64::math::Vector::new(x.x, x.y, x.z);
+    let mut world = PhysicsWorld::new();
+    world.gravity = v(&dem.config().gravity);
+    for (point, normal) in planes {
+        let body = world.insert_body(RigidBodyBuilder::fixed().translation(v(point)));
+        world.insert_collider(
+            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(v(normal))).friction(0.0),
+            Some(body),
+        );
+    }
+    let mut grains = rapier_crush::rapier::CrushableGrains::new(
+        dem.materials().to_vec(),
+        rapier_crush::rapier::GrainsConfig::default()
+            .with_mode(mode)
+            .with_friction(dem.config().particle_friction)
+            .with_damping(dem.config().damping),
+        None,
+        0,
+    );
+    let p = dem.particles();
+    for i in 0..p.len() {
+        grains.insert_grain(
+            &mut world,
+            Sphere {
+                velocity: p.velocity[i],
+                ..Sphere::at_rest(p.position[i], p.radius[i], p.material[i])
+            },
+        );
+    }
+    // The first step builds rapier's broad and narrow phases from scratch.
+    eprintln!("  {phase}: {} grains inserted", grains.particles().len());
+    grains.step(&mut world, &(), &());
+    let start = Instant::now();
+    for _ in 0..steps {
+        grains.step(&mut world, &(), &());
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let q = grains.particles();
+    if let Some(i) = (0..q.len()).find(|&i| !q.position[i].iter().all(|x| x.is_finite())) {
+        bail!("{phase}: grain {i} became non-finite");
+    }
+    let touching = grains
+        .contacts()
+        .iter()
+        .filter(|c| matches!(c.partner, rapier_crush::Partner::Particle(_)))
+        .count();
+    Ok(Figure {
+        case: case.into(),
+        phase: phase.into(),
+        threads: 1,
+        particles: q.len(),
+        steps,
+        wall_s,
+        particle_steps_per_s: q.len() as f64 * steps as f64 / wall_s,
+        dt: world.integration_parameters.dt,
+        contacts: touching,
+        candidates: world.narrow_phase.contact_pairs().count(),
+        list_builds: 0,
+    })
 }
