@@ -411,6 +411,11 @@ fn the_impact_scenario_agrees_between_dem_and_rapier_hertz() {
             theory.max_force,
         ),
     ] {
+        eprintln!(
+            "{name}: dem {:.2e}, rapier-hertz {:.2e} relative to Hertz theory",
+            rel(x, t),
+            rel(y, t)
+        );
         assert!(rel(x, t) < 0.01, "dem {name} {x:e} vs theory {t:e}");
         assert!(
             rel(y, t) < 0.01,
@@ -460,6 +465,12 @@ fn an_oblique_frictional_impact_agrees_between_dem_and_rapier_hertz() {
     assert!(
         a.angular_velocity[1].abs() > 1.0,
         "friction must spin the sphere: {a:?}"
+    );
+    eprintln!(
+        "oblique: v_x {:.2e}, v_z {:.2e}, ω_y {:.2e} relative difference rapier-hertz vs dem",
+        rel(a.velocity[0], b.velocity[0]),
+        rel(a.velocity[2], b.velocity[2]),
+        rel(a.angular_velocity[1], b.angular_velocity[1])
     );
     assert!(
         rel(a.angular_velocity[1], b.angular_velocity[1]) < 0.01,
