@@ -64,6 +64,9 @@ pub struct ImpactSummary {
     pub walls: Vec<WallOutcome>,
     /// Kinetic energy at the start and at the end (J).
     pub kinetic_energy: [f64; 2],
+    /// How often the time step had to be lowered below the rule's value because the
+    /// contacts' stability limit was smaller (see `DemSolver::enforce_stability`).
+    pub time_step_reductions: u64,
 }
 
 /// The force the particles exerted on one wall.
@@ -101,6 +104,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
     let mut max_wall_force = vec![0.0_f64; setup.walls.len()];
     while dem.time() < setup.duration {
         dem.step();
+        dem.enforce_stability().map_err(SceneError::Unstable)?;
         for (m, w) in max_wall_force.iter_mut().zip(dem.walls()) {
             *m = m.max(w.force.norm());
         }
@@ -146,6 +150,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
             })
             .collect(),
         kinetic_energy: [ke0, p.kinetic_energy()],
+        time_step_reductions: dem.time_step_reductions(),
     })
 }
 

@@ -158,6 +158,7 @@ pub fn run_impact_rapier(
             })
             .collect(),
         kinetic_energy: [ke0, p.kinetic_energy()],
+        time_step_reductions: 0,
     })
 }
 

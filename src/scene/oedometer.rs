@@ -25,6 +25,9 @@ const SEATING_FRACTION: f64 = 0.01;
 const MAX_PASSES_PER_LEVEL: u32 = 400;
 /// Steps between checks of finiteness and containment.
 const CHECK_INTERVAL: u64 = 2000;
+/// Steps between checks of the time step against the contacts' stability limit (the
+/// solver also checks by itself whenever fragments appear).
+const STABILITY_INTERVAL: u64 = 100;
 
 /// One recorded stress level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,6 +53,9 @@ pub struct Stage {
     /// The deepest particle–wall overlap δ/r seen at any step of the level: a check that
     /// fragments released against a platen stay well short of its surface.
     pub deepest_wall_overlap: f64,
+    /// Times during the level the step was lowered below the rule's value to stay under
+    /// the contacts' stability limit (fragments' large overlaps are stiff).
+    pub time_step_reductions: u64,
     /// Wall-clock time since the start of loading (s).
     pub wall_time: f64,
     /// Fractal dimension of the grading (eq. 9), once it can be fitted.
@@ -94,7 +100,7 @@ fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
 /// The checkpoint file in a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 /// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
-const CHECKPOINT_VERSION: u32 = 1;
+const CHECKPOINT_VERSION: u32 = 2;
 
 const COMPRESSION_COLUMNS: [&str; 13] = [
     "vertical_stress",
@@ -400,6 +406,8 @@ struct Held {
     converged: bool,
     /// Deepest wall overlap δ/r at any step.
     deepest_wall_overlap: f64,
+    /// Times the step was lowered to stay below the contacts' stability limit.
+    time_step_reductions: u64,
 }
 
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
@@ -415,11 +423,20 @@ fn hold_level(
 ) -> Result<Held, SceneError> {
     let mut passes = 0;
     let mut deepest = 0.0_f64;
+    let reductions_before = dem.time_step_reductions();
+    let stable = |dem: &mut DemSolver| -> Result<(), SceneError> {
+        dem.enforce_stability()
+            .map(|_| ())
+            .map_err(SceneError::Unstable)
+    };
     loop {
         let stress = dem.walls()[platen].force.z / area;
         servo.update(dem, platen, stress, target);
         dem.step();
         deepest = deepest.max(dem.deepest_wall_overlap());
+        if dem.steps() % STABILITY_INTERVAL == 0 {
+            stable(dem)?;
+        }
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
             dem.check_contained().map_err(SceneError::Unstable)?;
@@ -436,6 +453,7 @@ fn hold_level(
             return Ok(Held {
                 converged: settled,
                 deepest_wall_overlap: deepest,
+                time_step_reductions: dem.time_step_reductions() - reductions_before,
             });
         }
     }
@@ -466,6 +484,7 @@ fn record_stage(
         time_step: dem.dt(),
         converged: held.converged,
         deepest_wall_overlap: held.deepest_wall_overlap,
+        time_step_reductions: held.time_step_reductions,
         wall_time,
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,

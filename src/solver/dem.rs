@@ -92,6 +92,8 @@ pub struct DemSolver {
     load: Vec<Load>,
     dirty: bool,
     forces_valid: bool,
+    /// Times the step was lowered below the rule's value by the stability limit.
+    time_step_reductions: u64,
 }
 
 impl DemSolver {
@@ -119,6 +121,7 @@ impl DemSolver {
             load: Vec::new(),
             dirty: true,
             forces_valid: false,
+            time_step_reductions: 0,
         }
     }
 
@@ -223,12 +226,34 @@ impl DemSolver {
     /// Refreshes derived state (masses, time step, pair list) and evaluates the forces,
     /// if anything changed. [`Self::step`] calls it; call it directly to read `dt` first.
     pub fn prepare(&mut self) {
+        let refreshed = self.dirty;
         if self.dirty {
             self.refresh();
         }
         if !self.forces_valid {
             self.compute_forces();
         }
+        // New particles (fragments above all) can bring contacts far stiffer than the
+        // Rayleigh time assumes: check them before the first step integrates them.
+        if refreshed && matches!(self.config.time_step, TimeStep::Safety(_)) {
+            self.lower_to_limit(self.stability_limit());
+        }
+    }
+
+    /// How often the step has been lowered below the rule's value by the stability limit
+    /// of the contacts ([`Self::enforce_stability`], and at every refresh).
+    pub fn time_step_reductions(&self) -> u64 {
+        self.time_step_reductions
+    }
+
+    /// Lowers dt to half of `limit` if it exceeds it; returns whether it did.
+    fn lower_to_limit(&mut self, limit: f64) -> bool {
+        if self.dt <= limit {
+            return false;
+        }
+        self.dt = 0.5 * limit;
+        self.time_step_reductions += 1;
+        true
     }
 
     /// Advances the system by one time step.
@@ -284,6 +309,69 @@ impl DemSolver {
             }
         }
         Ok(())
+    }
+
+    /// The stability limit of the current contacts (s): 2/ω_max, with ω_max² bounded by
+    /// max_i 2 Σ_j k_ij / m_i (Gershgorin on M⁻¹K; exact for an isolated pair of equal
+    /// spheres), k the Hertz tangent stiffness 2E*√(R*δ) of each touching contact and
+    /// m_i the inertial mass. Overlapping fragments are far stiffer than ordinary
+    /// contacts (k ∝ √δ), which is why the limit is measured from the contacts present
+    /// rather than from the Rayleigh time. Infinite without contacts.
+    pub fn stability_limit(&self) -> f64 {
+        let p = &self.particles;
+        let nm = self.materials.len();
+        let mut k_sum = vec![0.0_f64; p.len()];
+        for (&[i, j], s) in self.list.pairs.iter().zip(&self.pair_state) {
+            if s.overlap > 0.0 {
+                let (i, j) = (i as usize, j as usize);
+                let e = self.pair_moduli[p.material[i] * nm + p.material[j]].young;
+                let k = hertz::normal_stiffness(
+                    e,
+                    effective_radius(p.radius[i], p.radius[j]),
+                    s.overlap,
+                );
+                k_sum[i] += k;
+                k_sum[j] += k;
+            }
+        }
+        for (&[i, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
+            if s.overlap > 0.0 {
+                let i = i as usize;
+                let e = self.wall_moduli[w as usize * nm + p.material[i]].young;
+                k_sum[i] += hertz::normal_stiffness(e, p.radius[i], s.overlap);
+            }
+        }
+        let omega2 = (0..p.len())
+            .map(|i| 2.0 * k_sum[i] / p.inertial_mass(i))
+            .fold(0.0, f64::max);
+        if omega2 > 0.0 {
+            2.0 / omega2.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Keeps the time step below the stability limit of the current contacts. With a
+    /// fixed step that is past the limit it returns an error that names both; with a
+    /// safety-factor rule it lowers the step to half the limit until the particles next
+    /// change, and returns the new step so the caller can say so (it is also counted in
+    /// [`Self::time_step_reductions`]). The same check runs by itself in
+    /// [`Self::prepare`] whenever particles were added or replaced.
+    pub fn enforce_stability(&mut self) -> Result<Option<f64>, String> {
+        let limit = self.stability_limit();
+        if self.dt <= limit {
+            return Ok(None);
+        }
+        match self.config.time_step {
+            TimeStep::Fixed(dt) => Err(format!(
+                "the fixed time step {dt:.3e} s exceeds the stability limit {limit:.3e} s of the current contacts (2/ω_max of their Hertz stiffness) at t = {:.6e} s",
+                self.time
+            )),
+            TimeStep::Safety(_) => {
+                self.lower_to_limit(limit);
+                Ok(Some(self.dt))
+            }
+        }
     }
 
     /// The deepest particle–wall overlap of the last force evaluation, as a fraction of
