@@ -477,3 +477,155 @@ fn an_oblique_frictional_impact_agrees_between_dem_and_rapier_hertz() {
         "ω: {a:?} vs {b:?}"
     );
 }
+
+/// An oedometer cell driven by a stress servo, whichever solver holds the grains.
+trait Cell {
+    fn step(&mut self);
+    fn dt(&self) -> f64;
+    /// Force of the grains on the top platen, along +z (N).
+    fn platen_force(&self) -> f64;
+    fn set_platen_velocity(&mut self, vz: f64);
+    fn platen_height(&self) -> f64;
+}
+
+impl Cell for rapier_crush::DemSolver {
+    fn step(&mut self) {
+        rapier_crush::DemSolver::step(self);
+    }
+    fn dt(&self) -> f64 {
+        rapier_crush::DemSolver::dt(self)
+    }
+    fn platen_force(&self) -> f64 {
+        self.walls()[2].force.z
+    }
+    fn set_platen_velocity(&mut self, vz: f64) {
+        self.walls_mut()[2].velocity = Vector::new(0.0, 0.0, vz);
+    }
+    fn platen_height(&self) -> f64 {
+        self.walls()[2].shape.origin().z
+    }
+}
+
+struct RapierCell {
+    world: PhysicsWorld,
+    grains: CrushableGrains,
+}
+
+impl Cell for RapierCell {
+    fn step(&mut self) {
+        self.grains.step(&mut self.world, &(), &());
+    }
+    fn dt(&self) -> f64 {
+        self.world.integration_parameters.dt
+    }
+    fn platen_force(&self) -> f64 {
+        self.grains.walls()[2].force.z
+    }
+    fn set_platen_velocity(&mut self, vz: f64) {
+        self.grains.walls_mut()[2].velocity = Vector::new(0.0, 0.0, vz);
+    }
+    fn platen_height(&self) -> f64 {
+        self.grains.walls()[2].shape.origin().z
+    }
+}
+
+/// Loads `cell` to each target stress (Pa) with the oedometer's servo law (speed
+/// demand ∝ stress error, capped at 0.1 m/s, acceleration-limited) until the stress
+/// holds within 0.5 % with the platen at rest; returns the voids ratio at each.
+fn load(cell: &mut dyn Cell, area: f64, solid: f64, targets: &[f64]) -> Vec<f64> {
+    let (v_max, band, ramp) = (0.1, 0.05e6, 1e-4);
+    let mut speed = 0.0_f64;
+    targets
+        .iter()
+        .map(|&target| {
+            for k in 0..2_000_000u64 {
+                let stress = cell.platen_force() / area;
+                let demand = v_max * ((target - stress) / band).clamp(-1.0, 1.0);
+                let dv = v_max * cell.dt() / ramp;
+                speed += (demand - speed).clamp(-dv, dv);
+                cell.set_platen_velocity(-speed);
+                cell.step();
+                if k % 1000 == 999
+                    && (stress / target - 1.0).abs() < 0.005
+                    && speed.abs() < 0.01 * v_max
+                {
+                    break;
+                }
+            }
+            rapier_crush::analysis::voids_ratio(area, cell.platen_height(), solid)
+        })
+        .collect()
+}
+
+/// An elastic oedometer (no breakage) loaded to 1 MPa from the same prepared packing by
+/// `dem` and by `rapier-hertz` (the cylinder and platens as analytic walls): the voids
+/// ratios agree within 1e-3 at every level (the issue's tolerance).
+#[test]
+fn an_elastic_oedometer_agrees_between_dem_and_rapier_hertz() {
+    use rand::SeedableRng;
+    use rapier_crush::scenario::{Kind, Scenario};
+    let text = r#"{
+      "kind": "oedometer", "seed": 3,
+      "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
+      "friction": { "particle": 0.5, "wall": 0.0 },
+      "damping": { "model": "local", "alpha": 0.7 },
+      "oedometer": { "diameter": 0.012, "height": 0.008 },
+      "sample": { "count": 100, "diameter": 0.002, "initial_voids_ratio": 0.85 },
+      "strength": { "distribution": "single", "modulus": 3.3, "q0": 1.0e12, "reference_diameter": 0.002, "size_law": "volume", "comminution_limit": null },
+      "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.003 },
+      "loading": { "increment": 0.25e6, "max_stress": 1.0e6, "max_platen_speed": 0.1, "unload": false }
+    }"#;
+    let s = Scenario::from_json(text).unwrap();
+    let Kind::Oedometer(spec) = &s.kind else {
+        panic!("not an oedometer")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let config = s.common.dem_config();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let prepared =
+        rapier_crush::scene::prepare_oedometer(&setup, config, 0.0, 2.5e3, &mut rng).unwrap();
+    let (mut dem, area) = (prepared.dem, prepared.area);
+    let solid = dem.particles().solid_volume();
+
+    let mut world = PhysicsWorld::new();
+    world.gravity = rapier3d_f64::math::Vector::ZERO;
+    let mut grains = CrushableGrains::new(
+        setup.materials.clone(),
+        GrainsConfig::default()
+            .with_friction(config.particle_friction)
+            .with_damping(config.damping),
+        None,
+        0,
+    );
+    for w in dem.walls() {
+        grains.add_wall(*w).unwrap();
+    }
+    let p = dem.particles();
+    for i in 0..p.len() {
+        grains.insert_grain(
+            &mut world,
+            Sphere {
+                velocity: p.velocity[i],
+                angular_velocity: p.angular_velocity[i],
+                ..Sphere::at_rest(p.position[i], p.radius[i], p.material[i])
+            },
+        );
+    }
+    let mut rapier = RapierCell { world, grains };
+
+    let targets = [0.25e6, 0.5e6, 0.75e6, 1.0e6];
+    let e_dem = load(&mut dem, area, solid, &targets);
+    let e_rapier = load(&mut rapier, area, solid, &targets);
+    for ((t, a), b) in targets.iter().zip(&e_dem).zip(&e_rapier) {
+        eprintln!(
+            "σ = {:.2} MPa: e(dem) = {a:.5}, e(rapier-hertz) = {b:.5}, Δ = {:+.1e}",
+            t / 1e6,
+            b - a
+        );
+        assert!(
+            (a - b).abs() < 1e-3,
+            "at {t:e} Pa: dem {a} vs rapier-hertz {b}"
+        );
+    }
+    assert!(e_dem[3] < e_dem[0], "e must fall under load: {e_dem:?}");
+}

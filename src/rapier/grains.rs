@@ -12,6 +12,7 @@ use crate::particles::{ParticleStore, Sphere, NO_FAMILY};
 use crate::solver::timestep::rayleigh_time;
 use crate::solver::TimeStep;
 use crate::strength::StrengthModel;
+use crate::walls::Wall;
 use rapier3d_f64::dynamics::{RigidBodyBuilder, RigidBodyHandle, RigidBodySet};
 use rapier3d_f64::geometry::{Collider, ColliderBuilder, ColliderHandle};
 use rapier3d_f64::math::Pose;
@@ -107,6 +108,10 @@ impl GrainsConfig {
     }
 }
 
+/// History keys of analytic walls: (grain id, this + wall index); rapier colliders use
+/// (grain id, u64::MAX − their number), far above.
+const ANALYTIC_WALL_KEY: u64 = 1 << 62;
+
 /// A grain's rigid body and its ball collider.
 pub type GrainHandles = (RigidBodyHandle, ColliderHandle);
 
@@ -179,7 +184,13 @@ struct GrainState {
     bodies: Vec<RigidBodyHandle>,
     colliders: Vec<ColliderHandle>,
     index: HashMap<ColliderHandle, usize>,
-    /// Non-grain colliders the grains have touched, numbered as walls for the layer.
+    /// Analytic walls (planes, platens, inner cylinders), acting on grains in Hertz mode;
+    /// they are `Partner::Wall(0..walls.len())`.
+    walls: Vec<Wall>,
+    /// Whether a step has run (walls can no longer be added).
+    started: bool,
+    /// Non-grain colliders the grains have touched, numbered as walls for the layer after
+    /// the analytic walls.
     others: Vec<ColliderHandle>,
     other_index: HashMap<ColliderHandle, usize>,
     /// Materials of non-grain colliders that are not the default.
@@ -219,6 +230,8 @@ impl CrushableGrains {
                 bodies: Vec::new(),
                 colliders: Vec::new(),
                 index: HashMap::new(),
+                walls: Vec::new(),
+                started: false,
                 others: Vec::new(),
                 other_index: HashMap::new(),
                 wall_materials: HashMap::new(),
@@ -277,9 +290,36 @@ impl CrushableGrains {
         &self.state.contacts
     }
 
-    /// The collider behind [`Partner::Wall`]`(k)`.
+    /// The collider behind [`Partner::Wall`]`(k)`, if `k` is not an analytic wall.
     pub fn other_collider(&self, k: usize) -> Option<ColliderHandle> {
-        self.state.others.get(k).copied()
+        let j = k.checked_sub(self.state.walls.len())?;
+        self.state.others.get(j).copied()
+    }
+
+    /// Adds an analytic wall — a plane, a circular platen (a solid piston) or the inner
+    /// surface of a cylinder, with exact distances — that acts on the grains in Hertz
+    /// mode with its own material, friction and prescribed velocity, for containers that
+    /// rapier has no shape for (parry has no inner cylinder). Its index `k` is
+    /// [`Partner::Wall`]`(k)`. Walls must be added before the first step.
+    pub fn add_wall(&mut self, wall: Wall) -> Result<usize, &'static str> {
+        if self.state.started {
+            return Err("analytic walls must be added before the first step");
+        }
+        if self.config.mode != ContactMode::Hertz {
+            return Err("analytic walls act only in ContactMode::Hertz");
+        }
+        self.state.walls.push(wall);
+        Ok(self.state.walls.len() - 1)
+    }
+
+    /// The analytic walls, with the force the grains exerted on each in the last step (N).
+    pub fn walls(&self) -> &[Wall] {
+        &self.state.walls
+    }
+
+    /// Mutable access to the analytic walls (to set their velocity).
+    pub fn walls_mut(&mut self) -> &mut [Wall] {
+        &mut self.state.walls
     }
 
     /// The crushing layer (strengths, breakage log), if the grains can break.
@@ -332,6 +372,7 @@ impl CrushableGrains {
             self.state.dt_dirty = false;
         }
         let dt = world.integration_parameters.dt;
+        self.state.started = true;
         match self.config.mode {
             ContactMode::Hertz => {
                 self.state
@@ -344,6 +385,7 @@ impl CrushableGrains {
                 };
                 world.step_with_events(&filter, events);
                 self.state.take_back_reactions(&mut world.bodies);
+                self.state.move_walls(dt);
             }
             ContactMode::Native => {
                 world.step_with_events(hooks, events);
@@ -443,10 +485,82 @@ impl GrainState {
 
     /// The wall number of a non-grain collider, assigning one on first contact.
     fn other(&mut self, c: ColliderHandle) -> usize {
+        let first = self.walls.len();
         *self.other_index.entry(c).or_insert_with(|| {
             self.others.push(c);
-            self.others.len() - 1
+            first + self.others.len() - 1
         })
+    }
+
+    /// The Hertz–Mindlin contacts of every grain with every analytic wall; the walls'
+    /// reaction forces are summed into their `force`.
+    fn wall_contacts(
+        &mut self,
+        materials: &[Material],
+        law: &ContactLaw,
+        dt: f64,
+        live: &mut HashMap<(u64, u64), Vector>,
+    ) {
+        for wall in &mut self.walls {
+            wall.force = Vector::zeros();
+        }
+        let p = &self.store;
+        for (w, wall) in self.walls.iter_mut().enumerate() {
+            for i in 0..p.len() {
+                let Some(t) = wall.shape.touch(&p.position[i], p.radius[i]) else {
+                    continue;
+                };
+                if t.overlap <= 0.0 {
+                    continue;
+                }
+                let n = t.normal;
+                let li = p.radius[i] - 0.5 * t.overlap;
+                let v_rel = wall.velocity - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
+                let em = EffectiveModuli::with_wall(&materials[p.material[i]], &wall.material);
+                let pair = ContactPair {
+                    e_eff: em.young,
+                    g_eff: em.shear,
+                    r_eff: p.radius[i],
+                    m_eff: p.inertial_mass(i),
+                    friction: wall.friction,
+                };
+                let key = (p.id[i], ANALYTIC_WALL_KEY + w as u64);
+                let with_history = wall.friction > 0.0;
+                let mut xi = self
+                    .history
+                    .get(&key)
+                    .copied()
+                    .unwrap_or_else(Vector::zeros);
+                let f = law.evaluate(
+                    &pair,
+                    t.overlap,
+                    &n,
+                    &v_rel,
+                    with_history.then_some(&mut xi),
+                    dt,
+                );
+                if with_history {
+                    live.insert(key, xi);
+                }
+                wall.force -= f.total;
+                self.contacts.push(ContactRecord {
+                    particle: i,
+                    partner: Partner::Wall(w),
+                    point: p.position[i] + n * li,
+                    normal: n,
+                    overlap: t.overlap,
+                    force: f.total,
+                });
+            }
+        }
+    }
+
+    /// Moves the analytic walls by their velocity over `dt`.
+    fn move_walls(&mut self, dt: f64) {
+        for wall in &mut self.walls {
+            let dx = wall.velocity * dt;
+            wall.shape.translate(&dx);
+        }
     }
 
     /// Evaluates the Hertz–Mindlin force of every candidate pair of the narrow phase that
@@ -487,6 +601,7 @@ impl GrainState {
                 self.contacts.push(r);
             }
         }
+        self.wall_contacts(materials, law, dt, &mut live);
         // History lives exactly as long as the contact.
         self.history = live;
     }
@@ -663,9 +778,10 @@ impl GrainState {
                     torque[j] -= lever_j.cross(&tangential);
                 }
                 Partner::Wall(k) => {
-                    let Some(body) = world
-                        .colliders
-                        .get(self.others[k])
+                    // Analytic walls move as prescribed; only colliders' bodies react.
+                    let collider = k.checked_sub(self.walls.len()).map(|j| self.others[j]);
+                    let Some(body) = collider
+                        .and_then(|c| world.colliders.get(c))
                         .and_then(|co| co.parent())
                     else {
                         continue;
