@@ -36,3 +36,13 @@ pub trait ContactSource {
     /// Calls `f` once for every active contact.
     fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord));
 }
+
+/// A plain list of contact records is a contact source (for example the contacts a
+/// rapier world's grains had in their last step).
+impl ContactSource for Vec<ContactRecord> {
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
+        for c in self {
+            f(c);
+        }
+    }
+}

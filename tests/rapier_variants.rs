@@ -629,3 +629,47 @@ fn an_elastic_oedometer_agrees_between_dem_and_rapier_hertz() {
     }
     assert!(e_dem[3] < e_dem[0], "e must fall under load: {e_dem:?}");
 }
+
+/// Diametral compression of a quartz grain between two analytic platens through
+/// `rapier-hertz`: the octahedral shear stress of its average stress tensor is
+/// 0.9 F/d² (eq. 3 of the paper) within 0.5 %, at every load level sampled.
+#[test]
+fn rapier_hertz_diametral_loading_gives_q_of_0_9_f_over_d2() {
+    use rapier_crush::stress::{octahedral_shear, particle_stresses};
+    use rapier_crush::{Wall, WallShape};
+    let mut world = world_without_gravity();
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let r = 1e-3;
+    let mut grains = CrushableGrains::new(
+        vec![quartz],
+        GrainsConfig::default()
+            .with_friction(0.0)
+            .with_damping(rapier_crush::Damping::Local { alpha: 0.7 }),
+        None,
+        0,
+    );
+    for (z, n, v) in [(0.0, 1.0, 0.01), (2.0 * r, -1.0, -0.01)] {
+        let plate = Wall::new(WallShape::Plane {
+            point: Vector::new(0.0, 0.0, z),
+            normal: Vector::new(0.0, 0.0, n),
+        })
+        .with_velocity(Vector::new(0.0, 0.0, v));
+        grains.add_wall(plate).unwrap();
+    }
+    grains.insert_grain(&mut world, Sphere::at_rest(Vector::new(0.0, 0.0, r), r, 0));
+    let mut stresses = Vec::new();
+    let mut sampled = 0;
+    for step in 1..=20_000 {
+        grains.step(&mut world, &(), &());
+        if step % 2000 != 0 {
+            continue;
+        }
+        let f = grains.walls()[0].force.norm();
+        particle_stresses(grains.particles(), grains.contact_source(), &mut stresses);
+        let ratio = octahedral_shear(&stresses[0]) / (f / (4.0 * r * r));
+        eprintln!("F = {f:.3e} N: q/(F/d²) = {ratio:.5}");
+        assert!((ratio / 0.9 - 1.0).abs() < 0.005, "q/(F/d²) = {ratio}");
+        sampled += 1;
+    }
+    assert_eq!(sampled, 10);
+}

@@ -290,6 +290,12 @@ impl CrushableGrains {
         &self.state.contacts
     }
 
+    /// The contacts of the last step as a [`ContactSource`], for the stress functions
+    /// (`crate::stress::particle_stresses`) and contact statistics.
+    pub fn contact_source(&self) -> &dyn ContactSource {
+        &self.state.contacts
+    }
+
     /// The collider behind [`Partner::Wall`]`(k)`, if `k` is not an analytic wall.
     pub fn other_collider(&self, k: usize) -> Option<ColliderHandle> {
         let j = k.checked_sub(self.state.walls.len())?;
@@ -930,9 +936,7 @@ struct InWorld<'a> {
 
 impl ContactSource for InWorld<'_> {
     fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
-        for c in &self.state.contacts {
-            f(c);
-        }
+        self.state.contacts.for_each_contact(f);
     }
 }
 
