@@ -241,3 +241,67 @@ fn a_step_past_the_fragments_limit_is_lowered_and_reported() {
     assert!(dem.dt() <= 0.5 * limit * (1.0 + 1e-12));
     assert!((ke / stored - 1.0).abs() < 0.2, "{ke:e} vs {stored:e}");
 }
+
+/// An elastic oedometer (grains that cannot break) loaded to 100 MPa and beyond: the
+/// state stays finite, every grain stays in the cell, mass is exact, and the step stays
+/// below the contacts' stability limit as the overlaps grow.
+#[test]
+fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
+    use rand::SeedableRng;
+    use rapier_crush::scenario::{Kind, Scenario};
+    let text = r#"{
+      "kind": "oedometer", "seed": 5,
+      "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
+      "friction": { "particle": 0.5, "wall": 0.0 },
+      "damping": { "model": "local", "alpha": 0.7 },
+      "oedometer": { "diameter": 0.012, "height": 0.008 },
+      "sample": { "count": 100, "diameter": 0.002, "initial_voids_ratio": 0.85 },
+      "strength": { "distribution": "single", "modulus": 3.3, "q0": 1.0e12, "reference_diameter": 0.002, "size_law": "volume", "comminution_limit": null },
+      "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.003 },
+      "loading": { "increment": 25.0e6, "max_stress": 150.0e6, "max_platen_speed": 0.1, "unload": false }
+    }"#;
+    let s = Scenario::from_json(text).unwrap();
+    let Kind::Oedometer(spec) = &s.kind else {
+        panic!("not an oedometer")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let prepared =
+        rapier_crush::scene::prepare_oedometer(&setup, s.common.dem_config(), 0.0, 1e5, &mut rng)
+            .unwrap();
+    let (mut dem, area) = (prepared.dem, prepared.area);
+    let (mass0, solid) = (dem.particles().total_mass(), dem.particles().solid_volume());
+    let (v_max, band, ramp) = (0.1, 5e6, 1e-4);
+    let mut speed = 0.0_f64;
+    for target in [25e6, 50e6, 100e6, 150e6] {
+        let mut held = false;
+        for k in 0..400_000u64 {
+            let stress = dem.walls()[2].force.z / area;
+            let demand = v_max * ((target - stress) / band).clamp(-1.0, 1.0);
+            speed += (demand - speed).clamp(-v_max * dem.dt() / ramp, v_max * dem.dt() / ramp);
+            dem.walls_mut()[2].velocity = Vector::new(0.0, 0.0, -speed);
+            dem.step();
+            if k % 100 == 0 {
+                dem.enforce_stability().unwrap();
+            }
+            if k % 1000 == 999 && (stress / target - 1.0).abs() < 0.005 && speed.abs() < 1e-3 {
+                held = true;
+                break;
+            }
+        }
+        dem.check_finite().unwrap();
+        dem.check_contained().unwrap();
+        let e = rapier_crush::analysis::voids_ratio(area, dem.walls()[2].shape.origin().z, solid);
+        eprintln!(
+            "σ = {:.0} MPa: e = {e:.4}, held {held}, dt {:.3e} s, limit {:.3e} s, deepest wall overlap δ/r {:.3}, {} step reductions",
+            target / 1e6,
+            dem.dt(),
+            dem.stability_limit(),
+            dem.deepest_wall_overlap(),
+            dem.time_step_reductions()
+        );
+        assert!(held, "the stress must hold at {target:e} Pa");
+        assert!(dem.dt() < dem.stability_limit());
+    }
+    assert!((dem.particles().total_mass() / mass0 - 1.0).abs() < 1e-14);
+}
