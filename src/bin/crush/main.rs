@@ -1,5 +1,6 @@
 //! `crush`: run, validate and benchmark rapier-crush scenarios (`contract.md`).
 
+mod accuracy;
 mod bench;
 
 use anyhow::{Context, Result};
@@ -56,6 +57,9 @@ enum Command {
     },
     /// Throughput benchmarks (particle-steps per second).
     Bench(bench::BenchArgs),
+    /// Work-precision report: error against wall time for the solver variants and
+    /// settings (CSV, markdown and a log–log plot).
+    Accuracy(accuracy::AccuracyArgs),
 }
 
 fn main() -> ExitCode {
@@ -111,6 +115,7 @@ fn run(cli: Cli) -> Result<()> {
             println!("results in {}", dir.display());
             Ok(())
         }
+        Command::Accuracy(args) => accuracy::run(&args),
         Command::Bench(args) => {
             set_threads(args.threads)?;
             bench::run(&args)

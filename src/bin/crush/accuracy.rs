@@ -1,0 +1,311 @@
+//! `crush accuracy`: a work-precision report — error against wall time — for the
+//! settings a user chooses, written as `accuracy.csv`, `accuracy.md` and
+//! `accuracy.svg` (log–log, with the `plot` feature) in the output directory.
+//!
+//! * (a) `impact`: a glass sphere (r = 10 mm) on a rigid plane at 1 m/s, for each
+//!   solver variant and time-step safety factor; the error is the largest relative
+//!   error of the contact duration, peak overlap and peak force against Hertz theory.
+//! * (b) `oedometer`: one prepared packing of 100 quartz grains loaded elastically to
+//!   1 MPa in four levels by the platen servo, for each safety factor, with density
+//!   scaling and with lighter damping; the error is the largest |e − e_ref| over the
+//!   levels against the same packing loaded at 0.025 T_R.
+//!
+//! Not yet: (c) a crushing run against a strict-protocol reference, with the
+//! seed-to-seed scatter beside each error.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use rand::SeedableRng;
+use rapier_crush::contact_law::hertz::HertzImpact;
+use rapier_crush::material::EffectiveModuli;
+use rapier_crush::rapier::ContactMode;
+use rapier_crush::scenario::{ImpactSetup, Kind, Scenario};
+use rapier_crush::scene::{
+    platen_height, prepare_oedometer, run_impact, run_impact_rapier, PlatenServo,
+};
+use rapier_crush::{
+    Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallMaterial,
+    WallShape,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `crush accuracy`.
+#[derive(Args)]
+pub struct AccuracyArgs {
+    /// Output directory.
+    #[arg(long, default_value = "runs/accuracy")]
+    pub out: PathBuf,
+    /// A short version (fewer settings), as run by the test suite.
+    #[arg(long)]
+    pub short: bool,
+}
+
+/// One measured setting.
+struct Point {
+    case: &'static str,
+    variant: String,
+    setting: String,
+    error: f64,
+    wall_s: f64,
+}
+
+/// Runs the report and writes its three files.
+pub fn run(args: &AccuracyArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mut points = impacts(args.short)?;
+    points.extend(oedometer(args.short)?);
+    write_csv(&args.out, &points)?;
+    write_markdown(&args.out, &points)?;
+    #[cfg(feature = "plot")]
+    write_plot(&args.out, &points)?;
+    println!("accuracy report in {}", args.out.display());
+    Ok(())
+}
+
+/// Median wall time (s) of `repeats` runs of `f`, and its last result.
+fn timed<T>(repeats: usize, mut f: impl FnMut() -> Result<T>) -> Result<(T, f64)> {
+    let mut times = Vec::with_capacity(repeats);
+    let mut last = None;
+    for _ in 0..repeats {
+        let start = Instant::now();
+        last = Some(f()?);
+        times.push(start.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let value = last.context("no repetition ran")?;
+    Ok((value, times[times.len() / 2]))
+}
+
+fn impacts(short: bool) -> Result<Vec<Point>> {
+    let glass = Material::from_young(4.8e10, 0.2, 2800.0);
+    let (r, v): (f64, f64) = (0.01, 1.0);
+    let m = glass.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let theory = HertzImpact::new(
+        m,
+        r,
+        EffectiveModuli::with_wall(&glass, &WallMaterial::Rigid).young,
+        v,
+    );
+    let setup = ImpactSetup {
+        materials: vec![glass],
+        spheres: vec![Sphere {
+            velocity: Vector::new(0.0, 0.0, -v),
+            ..Sphere::at_rest(Vector::new(0.0, 0.0, r + 1e-7), r, 0)
+        }],
+        walls: vec![Wall::new(WallShape::Plane {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        })],
+        duration: 1.5 * theory.duration,
+    };
+    let safeties: &[f64] = if short {
+        &[0.4, 0.1]
+    } else {
+        &[0.8, 0.4, 0.2, 0.1, 0.05, 0.025]
+    };
+    let mut out = Vec::new();
+    for (variant, mode) in [
+        ("dem", None),
+        ("rapier-hertz", Some(ContactMode::Hertz)),
+        ("rapier-native", Some(ContactMode::Native)),
+    ] {
+        for &s in safeties {
+            let config = DemConfig::default().with_time_step(TimeStep::Safety(s));
+            let (summary, wall_s) = timed(5, || {
+                Ok(match mode {
+                    None => run_impact(&setup, config)?,
+                    Some(mode) => run_impact_rapier(&setup, config, mode)?,
+                })
+            })?;
+            let error = summary.contacts.first().map_or(f64::INFINITY, |c| {
+                [
+                    c.duration / theory.duration,
+                    c.max_overlap / theory.max_overlap,
+                    c.max_normal_force / theory.max_force,
+                ]
+                .iter()
+                .map(|x| (x - 1.0).abs())
+                .fold(0.0, f64::max)
+            });
+            out.push(Point {
+                case: "impact",
+                variant: variant.into(),
+                setting: format!("safety {s}"),
+                error,
+                wall_s,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The elastic oedometer of case (b): 100 quartz grains in a 12 mm cell.
+const ELASTIC_OEDOMETER: &str = r#"{
+  "kind": "oedometer", "seed": 3,
+  "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
+  "friction": { "particle": 0.5, "wall": 0.0 },
+  "damping": { "model": "local", "alpha": 0.7 },
+  "oedometer": { "diameter": 0.012, "height": 0.008 },
+  "sample": { "count": 100, "diameter": 0.002, "initial_voids_ratio": 0.85 },
+  "strength": { "distribution": "single", "modulus": 3.3, "q0": 1.0e12, "reference_diameter": 0.002, "size_law": "volume", "comminution_limit": null },
+  "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.003 },
+  "loading": { "increment": 0.25e6, "max_stress": 1.0e6, "max_platen_speed": 0.1, "unload": false }
+}"#;
+
+fn oedometer(short: bool) -> Result<Vec<Point>> {
+    let s = Scenario::from_json(ELASTIC_OEDOMETER)?;
+    let Kind::Oedometer(spec) = &s.kind else {
+        anyhow::bail!("the built-in elastic oedometer is not an oedometer scenario");
+    };
+    let setup = spec.setup(&s.common)?;
+    let base = s.common.dem_config();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let prepared = prepare_oedometer(&setup, base, 0.0, 2.5e3, &mut rng)?;
+    let (packing, area) = (prepared.dem, prepared.area);
+    let targets = [0.25e6, 0.5e6, 0.75e6, 1.0e6];
+    let reference = load(
+        &packing,
+        base.with_time_step(TimeStep::Safety(0.025)),
+        area,
+        &targets,
+    )?;
+    let safety = |s: f64| base.with_time_step(TimeStep::Safety(s));
+    let mut settings: Vec<(&str, String, DemConfig)> = if short {
+        vec![
+            ("dem", "safety 0.4".into(), safety(0.4)),
+            ("dem", "safety 0.1".into(), safety(0.1)),
+        ]
+    } else {
+        [0.8, 0.4, 0.2, 0.1, 0.05]
+            .iter()
+            .map(|&s| ("dem", format!("safety {s}"), safety(s)))
+            .collect()
+    };
+    if !short {
+        for target in [4e-7, 8e-7] {
+            settings.push((
+                "dem, density scaling",
+                format!("target dt {target:e} s"),
+                base.with_density_scaling(target),
+            ));
+        }
+        settings.push((
+            "dem, local damping 0.3",
+            "safety 0.2".into(),
+            base.with_damping(Damping::Local { alpha: 0.3 }),
+        ));
+    }
+    let mut out = Vec::new();
+    for (variant, setting, config) in settings {
+        let (levels, wall_s) = timed(1, || load(&packing, config, area, &targets))?;
+        let error = levels
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        out.push(Point {
+            case: "oedometer",
+            variant: variant.into(),
+            setting,
+            error,
+            wall_s,
+        });
+    }
+    Ok(out)
+}
+
+/// Loads a copy of `packing` with `config` to each target stress (Pa) and returns the
+/// voids ratio at each, once the stress holds within 0.5 % with the platen at rest.
+fn load(packing: &DemSolver, config: DemConfig, area: f64, targets: &[f64]) -> Result<Vec<f64>> {
+    let platen = 2;
+    let mut dem = packing.clone();
+    dem.set_config(config);
+    let solid = dem.particles().solid_volume();
+    let mut servo = PlatenServo::new(0.1, 0.05e6);
+    let mut out = Vec::new();
+    for &target in targets {
+        let mut held = false;
+        for k in 0..4_000_000u64 {
+            let stress = dem.walls()[platen].force.z / area;
+            servo.update(&mut dem, platen, stress, target);
+            dem.step();
+            if k % 100 == 0 {
+                dem.enforce_stability().map_err(anyhow::Error::msg)?;
+            }
+            if k % 1000 == 999
+                && (stress / target - 1.0).abs() < 0.005
+                && servo.speed.abs() < 0.01 * servo.max_speed
+            {
+                held = true;
+                break;
+            }
+        }
+        anyhow::ensure!(held, "the elastic oedometer did not hold {target:e} Pa");
+        dem.check_finite().map_err(anyhow::Error::msg)?;
+        out.push(rapier_crush::analysis::voids_ratio(
+            area,
+            platen_height(&dem, platen),
+            solid,
+        ));
+    }
+    Ok(out)
+}
+
+fn write_csv(dir: &std::path::Path, points: &[Point]) -> Result<()> {
+    let mut text = String::from("case,variant,setting,error,wall_s\n");
+    for p in points {
+        writeln!(
+            text,
+            "{},{},{},{:e},{:e}",
+            p.case, p.variant, p.setting, p.error, p.wall_s
+        )?;
+    }
+    let path = dir.join("accuracy.csv");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+fn write_markdown(dir: &std::path::Path, points: &[Point]) -> Result<()> {
+    let mut text = String::from(
+        "# Work-precision report\n\n(a) impact: largest relative error of duration, peak overlap and peak force against Hertz theory. (b) oedometer: largest |e − e_ref| over four levels to 1 MPa against 0.025 T_R. Wall time: median of 5 runs for (a), one run for (b).\n\n| case | variant | setting | error | wall time (s) |\n|---|---|---|---|---|\n",
+    );
+    for p in points {
+        writeln!(
+            text,
+            "| {} | {} | {} | {:.2e} | {:.3e} |",
+            p.case, p.variant, p.setting, p.error, p.wall_s
+        )?;
+    }
+    let path = dir.join("accuracy.md");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(feature = "plot")]
+fn write_plot(dir: &std::path::Path, points: &[Point]) -> Result<()> {
+    use rapier_crush::io::{Plot, Series};
+    let mut series: Vec<Series> = Vec::new();
+    for p in points {
+        let label = format!("{}: {}", p.case, p.variant);
+        // Errors of exactly zero cannot sit on a log axis.
+        let point = (p.wall_s, p.error.max(1e-16));
+        match series.iter_mut().find(|s| s.label == label) {
+            Some(s) => s.points.push(point),
+            None => series.push(Series {
+                label,
+                points: vec![point],
+            }),
+        }
+    }
+    Plot {
+        title: "Error against wall time".into(),
+        x_label: "wall time (s)".into(),
+        y_label: "error".into(),
+        x_log: true,
+        y_log: true,
+        series,
+    }
+    .write(&dir.join("accuracy.svg"))?;
+    Ok(())
+}
