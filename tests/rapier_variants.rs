@@ -673,3 +673,54 @@ fn rapier_hertz_diametral_loading_gives_q_of_0_9_f_over_d2() {
     }
     assert_eq!(sampled, 10);
 }
+
+/// The shipped single-particle scenario (10 of its tests) through `dem` and the rapier
+/// variants: `rapier-hertz` gives q = 0.9 F/d² within 0.5 % and the same failure forces
+/// as `dem` within 1 % (the same strengths are drawn); `rapier-native`'s departure is
+/// printed.
+#[test]
+fn single_particle_tests_agree_between_dem_and_rapier_hertz() {
+    use rapier_crush::scenario::{Kind, Scenario};
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/single_particle_silica.json"
+    ))
+    .unwrap()
+    .replacen("\"count\": 100", "\"count\": 10", 1);
+    let s = Scenario::from_json(&text).unwrap();
+    let Kind::SingleParticle(spec) = &s.kind else {
+        panic!("not a single-particle scenario")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let (config, seed) = (s.common.dem_config(), s.common.seed);
+    let dem = rapier_crush::scene::run_single_particle(&setup, config, seed).unwrap();
+    let hertz =
+        rapier_crush::scene::run_single_particle_rapier(&setup, config, seed, ContactMode::Hertz)
+            .unwrap();
+    for (a, b) in dem.tests.iter().zip(&hertz.tests) {
+        let ratio = b.octahedral_shear / b.characteristic_stress;
+        assert!(
+            (ratio / 0.9 - 1.0).abs() < 0.005,
+            "rapier-hertz q/(F/d²) = {ratio}"
+        );
+        assert_eq!(a.strength, b.strength, "the same strength stream");
+        assert!(
+            rel(a.failure_force, b.failure_force) < 0.01,
+            "{a:?} vs {b:?}"
+        );
+    }
+    eprintln!(
+        "single particle: mean q/(F/d²) dem {:.5}, rapier-hertz {:.5}",
+        dem.mean_q_over_characteristic, hertz.mean_q_over_characteristic
+    );
+    match rapier_crush::scene::run_single_particle_rapier(&setup, config, seed, ContactMode::Native)
+    {
+        Ok(native) => eprintln!(
+            "rapier-native: mean q/(F/d²) {:.5}, first failure force {:.3e} N (dem {:.3e} N)",
+            native.mean_q_over_characteristic,
+            native.tests[0].failure_force,
+            dem.tests[0].failure_force
+        ),
+        Err(e) => eprintln!("rapier-native: {e}"),
+    }
+}

@@ -145,7 +145,8 @@ impl Scenario {
     }
 
     /// Whether the chosen solver variant can run this scenario: the rapier variants need
-    /// the `rapier` feature, and in this version they run impact scenes with plane walls.
+    /// the `rapier` feature, and in this version they run impact scenes with plane walls
+    /// and single-particle tests.
     fn check_solver(&self) -> Result<(), ScenarioError> {
         let solver = self.common.solver;
         if solver == SolverKind::Dem {
@@ -170,14 +171,11 @@ impl Scenario {
                 )),
                 None => Ok(()),
             },
-            Kind::SingleParticle(_) | Kind::Oedometer(_) => Err(ScenarioError::invalid(
+            Kind::SingleParticle(_) => Ok(()),
+            Kind::Oedometer(_) => Err(ScenarioError::invalid(
                 "solver",
                 format!(
-                    "{name} runs impact scenarios only in this version; use \"dem\" for {} scenarios",
-                    match self.kind {
-                        Kind::SingleParticle(_) => "single_particle",
-                        _ => "oedometer",
-                    }
+                    "{name} runs impact and single_particle scenarios in this version; use \"dem\" for oedometer scenarios"
                 ),
             )),
         }

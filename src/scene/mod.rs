@@ -8,6 +8,8 @@ mod oedometer;
 mod platen;
 mod preparation;
 mod single_particle;
+#[cfg(feature = "rapier")]
+mod single_particle_rapier;
 
 pub use error::SceneError;
 pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, WallOutcome};
@@ -19,3 +21,5 @@ pub use preparation::{
     expand_radii, platen_height, prepare_oedometer, sample_diameters, PreparedSample,
 };
 pub use single_particle::{run_single_particle, CrushTest, SingleParticleSummary};
+#[cfg(feature = "rapier")]
+pub use single_particle_rapier::run_single_particle_rapier;

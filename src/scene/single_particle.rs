@@ -50,10 +50,20 @@ pub fn run_single_particle(
     config: DemConfig,
     seed: u64,
 ) -> Result<SingleParticleSummary, SceneError> {
-    let mut tests = Vec::with_capacity(setup.count);
+    run_tests(setup.count, seed, |s| crush_one(setup, config, s))
+}
+
+/// Runs `count` tests with `one(seed + k)`, which returns a test and its time step, and
+/// summarises them.
+pub(super) fn run_tests(
+    count: usize,
+    seed: u64,
+    mut one: impl FnMut(u64) -> Result<(CrushTest, f64), SceneError>,
+) -> Result<SingleParticleSummary, SceneError> {
+    let mut tests = Vec::with_capacity(count);
     let mut dt = 0.0;
-    for k in 0..setup.count {
-        let (test, step) = crush_one(setup, config, seed.wrapping_add(k as u64))?;
+    for k in 0..count {
+        let (test, step) = one(seed.wrapping_add(k as u64))?;
         dt = step;
         tests.push(test);
     }

@@ -9,7 +9,8 @@ use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::rapier::ContactMode;
 use rapier_crush::scenario::{Kind, Scenario, SolverKind};
 use rapier_crush::scene::{
-    run_impact, run_impact_rapier, run_single_particle, OedometerRun, OedometerSummary,
+    run_impact, run_impact_rapier, run_single_particle, run_single_particle_rapier, OedometerRun,
+    OedometerSummary,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -146,7 +147,16 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
         Kind::SingleParticle(spec) => {
             let setup = spec.setup(&s.common)?;
             let started = std::time::Instant::now();
-            let summary = run_single_particle(&setup, s.common.dem_config(), s.common.seed)?;
+            let (config, seed) = (s.common.dem_config(), s.common.seed);
+            let summary = match s.common.solver {
+                SolverKind::Dem => run_single_particle(&setup, config, seed)?,
+                SolverKind::RapierHertz => {
+                    run_single_particle_rapier(&setup, config, seed, ContactMode::Hertz)?
+                }
+                SolverKind::RapierNative => {
+                    run_single_particle_rapier(&setup, config, seed, ContactMode::Native)?
+                }
+            };
             write_json(&dir.join("summary.json"), &summary)?;
             match &summary.weibull_fit {
                 Some(fit) => eprintln!(
