@@ -305,3 +305,49 @@ fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
     }
     assert!((dem.particles().total_mass() / mass0 - 1.0).abs() < 1e-14);
 }
+
+/// The largest stable fixed step of each rapier variant on the 1 m/s quartz impact,
+/// against the Rayleigh time: `rapier-hertz` has `dem`'s limit and stops with the same
+/// kind of message past it; `rapier-native`'s constraints have no such limit (its error
+/// is printed, not bounded: see `docs/accuracy`).
+#[cfg(feature = "rapier")]
+#[test]
+fn the_rapier_variants_past_the_stability_limit() {
+    use rapier_crush::rapier::ContactMode;
+    use rapier_crush::scene::run_impact_rapier;
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let (r, v) = (1e-3, 1.0);
+    let t_r = rayleigh_time(r, &quartz, 1.0);
+    let setup = ImpactSetup {
+        materials: vec![quartz],
+        spheres: vec![Sphere {
+            velocity: Vector::new(0.0, 0.0, -v),
+            ..Sphere::at_rest(Vector::new(0.0, 0.0, r * 1.0001), r, 0)
+        }],
+        walls: vec![floor()],
+        duration: 2e-5,
+    };
+    let mut largest = 0.0;
+    for factor in [0.5, 1.0, 2.0, 5.0] {
+        let config = DemConfig::default().with_time_step(TimeStep::Fixed(factor * t_r));
+        match run_impact_rapier(&setup, config, ContactMode::Hertz) {
+            Ok(s) => {
+                let drift = energy_drift(&s);
+                eprintln!("rapier-hertz at {factor} T_R: energy drift {drift:.2e}");
+                assert!(drift.abs() < 0.05, "{factor} T_R ran but drifted {drift:e}");
+                largest = factor;
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                eprintln!("rapier-hertz at {factor} T_R: stopped: {msg}");
+                assert!(msg.contains("stability limit"), "{msg}");
+            }
+        }
+        let native = run_impact_rapier(&setup, config, ContactMode::Native)
+            .map(|s| format!("rebound {:.3} m/s", s.particles[0].velocity[2]))
+            .unwrap_or_else(|e| e.to_string());
+        eprintln!("rapier-native at {factor} T_R: {native}");
+    }
+    eprintln!("rapier-hertz: largest fixed step that ran {largest} T_R");
+    assert!((1.0..5.0).contains(&largest));
+}

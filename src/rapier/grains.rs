@@ -353,6 +353,58 @@ impl CrushableGrains {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The stability limit of the grains' contacts of the last step (s), as
+    /// [`DemSolver::stability_limit`](crate::DemSolver::stability_limit): 2/ω_max with
+    /// ω_max² ≤ max_i 2 Σ_j k_ij / m_i over the Hertz tangent stiffnesses. Meaningful in
+    /// Hertz mode (rapier-native's contacts are constraints, not springs).
+    pub fn stability_limit(&self) -> f64 {
+        let p = &self.state.store;
+        let mut k_sum = vec![0.0_f64; p.len()];
+        for c in &self.state.contacts {
+            // The tangent stiffness of a Hertz contact is 3/2 of its secant F_n/δ.
+            let f_n = -c.force.dot(&c.normal);
+            if c.overlap <= 0.0 || f_n <= 0.0 {
+                continue;
+            }
+            let k = 1.5 * f_n / c.overlap;
+            k_sum[c.particle] += k;
+            if let Partner::Particle(j) = c.partner {
+                k_sum[j] += k;
+            }
+        }
+        let omega2 = (0..p.len())
+            .map(|i| 2.0 * k_sum[i] / p.inertial_mass(i))
+            .fold(0.0, f64::max);
+        if omega2 > 0.0 {
+            2.0 / omega2.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Keeps the world's step below [`Self::stability_limit`] in Hertz mode: a fixed
+    /// step past it is an error naming both; a safety-factor step is lowered to half the
+    /// limit (until the grains next change) and returned.
+    pub fn enforce_stability(&mut self, world: &mut PhysicsWorld) -> Result<Option<f64>, String> {
+        if self.config.mode != ContactMode::Hertz {
+            return Ok(None);
+        }
+        let (dt, limit) = (world.integration_parameters.dt, self.stability_limit());
+        if dt <= limit {
+            return Ok(None);
+        }
+        match self.config.time_step {
+            TimeStep::Fixed(_) => Err(format!(
+                "the fixed time step {dt:.3e} s exceeds the stability limit {limit:.3e} s of the grains' contacts (2/ω_max of their Hertz stiffness) at t = {:.6e} s",
+                self.state.time
+            )),
+            TimeStep::Safety(_) => {
+                world.integration_parameters.dt = 0.5 * limit;
+                Ok(Some(0.5 * limit))
+            }
+        }
+    }
+
     /// Gives a non-grain collider an elastic material (the default is
     /// [`GrainsConfig::wall_material`]). The friction of grain contacts with it is the
     /// collider's own friction coefficient.

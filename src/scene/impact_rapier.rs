@@ -101,9 +101,17 @@ pub fn run_impact_rapier(
     let mut max_wall_force = vec![0.0_f64; setup.walls.len()];
     let mut wall_force = vec![Vector::zeros(); setup.walls.len()];
     let mut steps = 0_u64;
+    let mut reductions = 0_u64;
     while grains.time() < setup.duration {
         grains.step(&mut world, &(), &());
         steps += 1;
+        if grains
+            .enforce_stability(&mut world)
+            .map_err(SceneError::Unstable)?
+            .is_some()
+        {
+            reductions += 1;
+        }
         let contacts = ScenarioWalls {
             grains: &grains,
             wall_of: &wall_of,
@@ -158,7 +166,7 @@ pub fn run_impact_rapier(
             })
             .collect(),
         kinetic_energy: [ke0, p.kinetic_energy()],
-        time_step_reductions: 0,
+        time_step_reductions: reductions,
     })
 }
 
