@@ -3,6 +3,7 @@
 
 use super::convert::{to_na, to_rapier};
 use super::hooks::GrainContactFilter;
+use super::index::GrainIndex;
 use crate::breakage::{Breakage, BreakageConfig, BreakageEvent, Crushable, CrushingLayer};
 use crate::contact_law::{ContactLaw, ContactPair, Damping};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
@@ -183,7 +184,7 @@ struct GrainState {
     store: ParticleStore,
     bodies: Vec<RigidBodyHandle>,
     colliders: Vec<ColliderHandle>,
-    index: HashMap<ColliderHandle, usize>,
+    index: GrainIndex,
     /// Analytic walls (planes, platens, inner cylinders), acting on grains in Hertz mode;
     /// they are `Partner::Wall(0..walls.len())`.
     walls: Vec<Wall>,
@@ -229,7 +230,7 @@ impl CrushableGrains {
                 store: ParticleStore::new(),
                 bodies: Vec::new(),
                 colliders: Vec::new(),
-                index: HashMap::new(),
+                index: GrainIndex::default(),
                 walls: Vec::new(),
                 started: false,
                 others: Vec::new(),
@@ -281,7 +282,7 @@ impl CrushableGrains {
 
     /// The grain index of a collider, if it is a grain.
     pub fn grain_of(&self, collider: ColliderHandle) -> Option<usize> {
-        self.state.index.get(&collider).copied()
+        self.state.index.get(collider)
     }
 
     /// The contacts of the last step (grain–grain, and grain–other collider as
@@ -636,7 +637,7 @@ impl GrainState {
         let mut live: HashMap<(u64, u64), Vector> = HashMap::new();
         for pair in world.narrow_phase.contact_pairs() {
             let (a, b) = (pair.collider1, pair.collider2);
-            let record = match (self.index.get(&a).copied(), self.index.get(&b).copied()) {
+            let record = match (self.index.get(a), self.index.get(b)) {
                 (Some(i), Some(j)) => self.grain_pair(
                     i.min(j),
                     i.max(j),
@@ -898,7 +899,7 @@ impl GrainState {
         self.contacts.clear();
         for pair in world.narrow_phase.contact_pairs() {
             let (a, b) = (pair.collider1, pair.collider2);
-            let (ia, ib) = (self.index.get(&a).copied(), self.index.get(&b).copied());
+            let (ia, ib) = (self.index.get(a), self.index.get(b));
             if ia.is_none() && ib.is_none() {
                 continue;
             }
@@ -1014,7 +1015,7 @@ impl GrainState {
             .map(|b| (self.bodies[b.index], self.colliders[b.index]))
             .collect();
         for &(body, collider) in &parents {
-            self.index.remove(&collider);
+            self.index.remove(collider);
             world.remove_body(body);
         }
         let mut doomed: Vec<usize> = breakages.iter().map(|b| b.index).collect();

@@ -21,6 +21,7 @@
 mod convert;
 mod grains;
 mod hooks;
+mod index;
 
 pub use grains::{
     ContactMode, CrushableGrains, GrainBreak, GrainHandles, GrainsConfig, StepReport,
