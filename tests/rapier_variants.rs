@@ -724,3 +724,72 @@ fn single_particle_tests_agree_between_dem_and_rapier_hertz() {
         Err(e) => eprintln!("rapier-native: {e}"),
     }
 }
+
+/// The oedometer scene itself through `rapier-hertz` (what `crush run` does with
+/// `"solver": "rapier-hertz"`): from the same prepared packing and protocol, an elastic
+/// run to 1 MPa records the same voids ratios as `dem` within 1e-3 and writes the same
+/// files.
+#[test]
+fn the_oedometer_scene_runs_through_rapier_hertz() {
+    use rapier_crush::scenario::{Kind, Scenario};
+    let text = r#"{
+      "kind": "oedometer", "seed": 3, "solver": "rapier-hertz",
+      "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
+      "friction": { "particle": 0.5, "wall": 0.0 },
+      "damping": { "model": "local", "alpha": 0.7 },
+      "oedometer": { "diameter": 0.012, "height": 0.008 },
+      "sample": { "count": 100, "diameter": 0.002, "initial_voids_ratio": 0.85 },
+      "strength": { "distribution": "single", "modulus": 3.3, "q0": 1.0e12, "reference_diameter": 0.002, "size_law": "volume", "comminution_limit": null },
+      "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.001 },
+      "loading": { "increment": 0.5e6, "max_stress": 1.0e6, "max_platen_speed": 0.1, "unload": false }
+    }"#;
+    let s = Scenario::from_json(text).unwrap();
+    let Kind::Oedometer(spec) = &s.kind else {
+        panic!("not an oedometer")
+    };
+    let setup = spec.setup(&s.common).unwrap();
+    let c = &s.common;
+    let base = std::env::temp_dir().join(format!("crush-oedo-rapier-{}", std::process::id()));
+    let (a, b) = (base.join("dem"), base.join("rapier"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    let dem = rapier_crush::scene::run_oedometer(
+        &setup,
+        c.dem_config(),
+        c.friction.wall,
+        c.seed,
+        &a,
+        false,
+    )
+    .unwrap();
+    let rapier = rapier_crush::scene::run_oedometer_rapier(
+        &setup,
+        c.dem_config(),
+        c.friction.wall,
+        c.seed,
+        &b,
+        false,
+    )
+    .unwrap();
+    assert_eq!(
+        dem.initial_voids_ratio, rapier.initial_voids_ratio,
+        "the same packing"
+    );
+    assert!(rapier.complete && rapier.mass_error < 1e-12);
+    for (x, y) in dem.stages.iter().zip(&rapier.stages) {
+        eprintln!(
+            "σ = {:.2} MPa: e(dem) {:.5}, e(rapier-hertz) {:.5}",
+            x.target_stress / 1e6,
+            x.voids_ratio,
+            y.voids_ratio
+        );
+        assert!(
+            (x.voids_ratio - y.voids_ratio).abs() < 1e-3,
+            "{x:?} vs {y:?}"
+        );
+    }
+    for f in ["compression.csv", "psd.csv", "summary.json"] {
+        assert!(b.join(f).exists(), "{f}");
+    }
+    std::fs::remove_dir_all(&base).ok();
+}

@@ -10,7 +10,7 @@ use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
 use crate::particles::{ParticleStore, Sphere, NO_FAMILY};
-use crate::solver::timestep::rayleigh_time;
+use crate::solver::timestep::{density_scale_for, rayleigh_time};
 use crate::solver::TimeStep;
 use crate::strength::StrengthModel;
 use crate::walls::Wall;
@@ -49,6 +49,10 @@ pub struct GrainsConfig {
     pub time_step: TimeStep,
     /// Inertial-mass multiplier for every grain (density scaling, ≥ 1). Default 1.
     pub mass_scale: f64,
+    /// Density scaling to this target step (s), per grain as in `DemConfig`
+    /// (overrides `mass_scale`). In rapier the scaled mass is also the weight, so this
+    /// is exact only without gravity (the oedometer). Default: off.
+    pub density_scaling: Option<f64>,
     /// The material of every non-grain collider the grains touch. Default: rigid.
     pub wall_material: WallMaterial,
     /// Hertz mode: fragments of one parent push each other apart with a force ramped
@@ -65,6 +69,7 @@ impl Default for GrainsConfig {
             damping: Damping::None,
             time_step: TimeStep::Safety(0.2),
             mass_scale: 1.0,
+            density_scaling: None,
             wall_material: WallMaterial::Rigid,
             release_time: 0.0,
         }
@@ -207,6 +212,8 @@ struct GrainState {
     mode: ContactMode,
     friction: f64,
     mass_scale: f64,
+    /// Target step of density scaling and the safety factor it assumes.
+    density_scaling: Option<(f64, f64)>,
     /// Restitution handed to rapier's solver in Native mode: 1 without damping, e for
     /// viscous damping, 0 for local damping.
     restitution: f64,
@@ -245,6 +252,13 @@ impl CrushableGrains {
                 mode: config.mode,
                 friction: config.friction,
                 mass_scale: config.mass_scale,
+                density_scaling: config.density_scaling.map(|t| {
+                    let safety = match config.time_step {
+                        TimeStep::Safety(s) => s,
+                        TimeStep::Fixed(_) => 0.2,
+                    };
+                    (t, safety)
+                }),
                 restitution: match config.damping {
                     Damping::None => 1.0,
                     Damping::Viscous { restitution } => restitution,
@@ -507,6 +521,11 @@ impl GrainState {
     fn spawn(&mut self, world: &mut PhysicsWorld, i: usize) -> GrainHandles {
         let p = &self.store;
         let material = &self.materials[p.material[i]];
+        let scale = self
+            .density_scaling
+            .map_or(self.mass_scale, |(target, safety)| {
+                density_scale_for(target, safety, p.radius[i], material)
+            });
         let body = RigidBodyBuilder::dynamic()
             .translation(to_rapier(&p.position[i]))
             .linvel(to_rapier(&p.velocity[i]))
@@ -514,14 +533,14 @@ impl GrainState {
             .can_sleep(false)
             .ccd_enabled(false);
         let mut collider = ColliderBuilder::ball(p.radius[i])
-            .density(material.density * self.mass_scale)
+            .density(material.density * scale)
             .friction(self.friction)
             .restitution(self.restitution);
         if self.mode == ContactMode::Hertz {
             collider = collider.active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
         }
         let (b, c) = world.insert(body, collider);
-        self.store.mass_scale[i] = self.mass_scale;
+        self.store.mass_scale[i] = scale;
         // Grains are spawned in store order, always as the next entry.
         debug_assert_eq!(i, self.bodies.len());
         self.bodies.push(b);

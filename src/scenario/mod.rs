@@ -145,8 +145,8 @@ impl Scenario {
     }
 
     /// Whether the chosen solver variant can run this scenario: the rapier variants need
-    /// the `rapier` feature, and in this version they run impact scenes with plane walls
-    /// and single-particle tests.
+    /// the `rapier` feature; they run impact scenes with plane walls and single-particle
+    /// tests, and `rapier-hertz` also runs the oedometer.
     fn check_solver(&self) -> Result<(), ScenarioError> {
         let solver = self.common.solver;
         if solver == SolverKind::Dem {
@@ -172,10 +172,11 @@ impl Scenario {
                 None => Ok(()),
             },
             Kind::SingleParticle(_) => Ok(()),
+            Kind::Oedometer(_) if solver == SolverKind::RapierHertz => Ok(()),
             Kind::Oedometer(_) => Err(ScenarioError::invalid(
                 "solver",
                 format!(
-                    "{name} runs impact and single_particle scenarios in this version; use \"dem\" for oedometer scenarios"
+                    "{name} cannot run oedometer scenarios: the cell's inner cylinder is an analytic wall, which acts only in rapier-hertz; use \"rapier-hertz\" or \"dem\""
                 ),
             )),
         }

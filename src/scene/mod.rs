@@ -5,6 +5,8 @@ mod impact;
 #[cfg(feature = "rapier")]
 mod impact_rapier;
 mod oedometer;
+#[cfg(feature = "rapier")]
+mod oedometer_rapier;
 mod platen;
 mod preparation;
 mod single_particle;
@@ -16,6 +18,8 @@ pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, Wal
 #[cfg(feature = "rapier")]
 pub use impact_rapier::run_impact_rapier;
 pub use oedometer::{run_oedometer, OedometerRun, OedometerSummary, Stage, CHECKPOINT_FILE};
+#[cfg(feature = "rapier")]
+pub use oedometer_rapier::run_oedometer_rapier;
 pub use platen::PlatenServo;
 pub use preparation::{
     expand_radii, platen_height, prepare_oedometer, sample_diameters, PreparedSample,

@@ -10,7 +10,9 @@ use crate::analysis::{
     voids_ratio, CompressionAnalysis, FractalFit, RankContacts,
 };
 use crate::breakage::CrushingLayer;
+use crate::contacts::ContactSource;
 use crate::io::Table;
+use crate::particles::ParticleStore;
 use crate::scenario::OedometerSetup;
 use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
@@ -19,10 +21,10 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Seating stress of the platen after preparation, as a fraction of the first increment.
-const SEATING_FRACTION: f64 = 0.01;
+pub(super) const SEATING_FRACTION: f64 = 0.01;
 /// A level that has not settled after this many breakage intervals is recorded anyway,
 /// flagged as not converged.
-const MAX_PASSES_PER_LEVEL: u32 = 400;
+pub(super) const MAX_PASSES_PER_LEVEL: u32 = 400;
 /// Steps between checks of finiteness and containment.
 const CHECK_INTERVAL: u64 = 2000;
 /// Steps between checks of the time step against the contacts' stability limit (the
@@ -88,7 +90,7 @@ pub struct OedometerSummary {
 }
 
 /// The stress targets: increments up to `max`, then back down if `unload`.
-fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
+pub(super) fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
     let n = (max / increment + 1e-9).floor() as usize;
     let mut t: Vec<f64> = (1..=n).map(|k| k as f64 * increment).collect();
     if unload {
@@ -102,7 +104,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 /// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
 const CHECKPOINT_VERSION: u32 = 2;
 
-const COMPRESSION_COLUMNS: [&str; 13] = [
+pub(super) const COMPRESSION_COLUMNS: [&str; 13] = [
     "vertical_stress",
     "voids_ratio",
     "particles",
@@ -341,7 +343,7 @@ pub fn run_oedometer(
 }
 
 /// One level's row of `compression.csv` and its rows of `psd.csv`.
-fn write_rows(
+pub(super) fn write_rows(
     compression: &mut Table,
     psd: &mut Table,
     stage: &Stage,
@@ -370,7 +372,7 @@ fn write_rows(
 }
 
 /// The progress line of a level: σ, e, particle count and the estimated time left (s).
-fn print_progress(stage: &Stage, left: f64) {
+pub(super) fn print_progress(stage: &Stage, left: f64) {
     eprintln!(
         "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}  {}  elapsed {:.0} s, ~{:.0} s left",
         stage.vertical_stress / 1e6,
@@ -386,7 +388,7 @@ fn print_progress(stage: &Stage, left: f64) {
 }
 
 /// The compression analysis of the loading branch.
-fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
+pub(super) fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
     let mut s = Vec::new();
     let mut e = Vec::new();
     for st in stages {
@@ -401,13 +403,13 @@ fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
 
 /// How a level was held.
 #[derive(Clone, Copy, Debug)]
-struct Held {
+pub(super) struct Held {
     /// Settled within [`MAX_PASSES_PER_LEVEL`] passes.
-    converged: bool,
+    pub(super) converged: bool,
     /// Deepest wall overlap δ/r at any step.
-    deepest_wall_overlap: f64,
+    pub(super) deepest_wall_overlap: f64,
     /// Times the step was lowered to stay below the contacts' stability limit.
-    time_step_reductions: u64,
+    pub(super) time_step_reductions: u64,
 }
 
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
@@ -459,6 +461,50 @@ fn hold_level(
     }
 }
 
+/// What a stage records of a cell, whichever solver holds it.
+pub(super) struct CellState<'a> {
+    pub(super) particles: &'a ParticleStore,
+    pub(super) contacts: &'a dyn ContactSource,
+    /// Force of the particles on the top platen along +z (N).
+    pub(super) platen_force: f64,
+    /// Height of the top platen (m).
+    pub(super) platen_height: f64,
+    pub(super) time: f64,
+    pub(super) steps: u64,
+    pub(super) time_step: f64,
+    pub(super) breakages: usize,
+}
+
+/// The record of a level from the state of its cell.
+pub(super) fn stage_of(
+    cell: &CellState,
+    (area, solid): (f64, f64),
+    target: f64,
+    held: Held,
+    wall_time: f64,
+) -> Stage {
+    let p = cell.particles;
+    let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+    let stats = contact_statistics(p, cell.contacts);
+    Stage {
+        target_stress: target,
+        vertical_stress: cell.platen_force / area,
+        voids_ratio: voids_ratio(area, cell.platen_height, solid),
+        particles: p.len(),
+        breakages: cell.breakages,
+        time: cell.time,
+        steps: cell.steps,
+        time_step: cell.time_step,
+        converged: held.converged,
+        deepest_wall_overlap: held.deepest_wall_overlap,
+        time_step_reductions: held.time_step_reductions,
+        wall_time,
+        fractal: fractal_dimension(&diameters),
+        same_size_fraction: stats.same_size_fraction,
+        ranks: stats.ranks,
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn record_stage(
     dem: &DemSolver,
@@ -470,26 +516,17 @@ fn record_stage(
     held: Held,
     wall_time: f64,
 ) -> Stage {
-    let p = dem.particles();
-    let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
-    let stats = contact_statistics(p, dem);
-    Stage {
-        target_stress: target,
-        vertical_stress: dem.walls()[platen].force.z / area,
-        voids_ratio: voids_ratio(area, platen_height(dem, platen), solid),
-        particles: p.len(),
-        breakages: layer.events().len(),
+    let cell = CellState {
+        particles: dem.particles(),
+        contacts: dem,
+        platen_force: dem.walls()[platen].force.z,
+        platen_height: platen_height(dem, platen),
         time: dem.time(),
         steps: dem.steps(),
         time_step: dem.dt(),
-        converged: held.converged,
-        deepest_wall_overlap: held.deepest_wall_overlap,
-        time_step_reductions: held.time_step_reductions,
-        wall_time,
-        fractal: fractal_dimension(&diameters),
-        same_size_fraction: stats.same_size_fraction,
-        ranks: stats.ranks,
-    }
+        breakages: layer.events().len(),
+    };
+    stage_of(&cell, (area, solid), target, held, wall_time)
 }
 
 /// Writes a ParaView frame of the particles with radius, generation, q and strength.
@@ -521,7 +558,7 @@ fn write_frame(
 }
 
 #[cfg(feature = "plot")]
-mod plots {
+pub(super) mod plots {
     //! The figures of a run: the paper's Figs 5, 6, 19, 21, 22 and 23 for this run.
 
     use super::{OedometerSummary, SceneError};
@@ -553,7 +590,7 @@ mod plots {
         }
     }
 
-    pub(super) fn write_all(
+    pub(in crate::scene) fn write_all(
         dir: &Path,
         s: &OedometerSummary,
         sieves: &[f64],

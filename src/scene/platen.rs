@@ -32,10 +32,17 @@ impl PlatenServo {
 
     /// Sets the platen velocity for the next step from the current stress (Pa) on it.
     pub fn update(&mut self, dem: &mut DemSolver, platen: usize, stress: f64, target: f64) {
+        let speed = self.next_speed(dem.dt(), stress, target);
+        dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -speed);
+    }
+
+    /// The downward speed (m/s) for the next step of `dt` (s), from the current stress
+    /// (Pa) on the platen: for any solver that moves its own platen.
+    pub fn next_speed(&mut self, dt: f64, stress: f64, target: f64) -> f64 {
         let demand = self.max_speed * ((target - stress) / self.band).clamp(-1.0, 1.0);
-        let dv = self.max_speed * dem.dt().max(0.0) / RAMP_TIME;
+        let dv = self.max_speed * dt.max(0.0) / RAMP_TIME;
         self.speed += (demand - self.speed).clamp(-dv, dv);
-        dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -self.speed);
+        self.speed
     }
 
     /// Stops the platen.

@@ -9,8 +9,8 @@ use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::rapier::ContactMode;
 use rapier_crush::scenario::{Kind, Scenario, SolverKind};
 use rapier_crush::scene::{
-    run_impact, run_impact_rapier, run_single_particle, run_single_particle_rapier, OedometerRun,
-    OedometerSummary,
+    run_impact, run_impact_rapier, run_oedometer_rapier, run_single_particle,
+    run_single_particle_rapier, OedometerRun, OedometerSummary,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -173,14 +173,16 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
         }
         Kind::Oedometer(spec) => {
             let setup = spec.setup(&s.common)?;
-            let mut run = OedometerRun::prepare(
-                &setup,
-                s.common.dem_config(),
-                s.common.friction.wall,
-                s.common.seed,
-                true,
-            )?;
-            report_oedometer(run.run(dir, None, true)?);
+            let (config, wall, seed) =
+                (s.common.dem_config(), s.common.friction.wall, s.common.seed);
+            if s.common.solver == SolverKind::RapierHertz {
+                report_oedometer(&run_oedometer_rapier(
+                    &setup, config, wall, seed, dir, true,
+                )?);
+            } else {
+                let mut run = OedometerRun::prepare(&setup, config, wall, seed, true)?;
+                report_oedometer(run.run(dir, None, true)?);
+            }
         }
     }
     Ok(())
