@@ -743,6 +743,9 @@ fn the_oedometer_scene_runs_through_rapier_hertz() {
       "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.001 },
       "loading": { "increment": 0.5e6, "max_stress": 1.0e6, "max_platen_speed": 0.1, "unload": false }
     }"#;
+    let native = text.replacen("rapier-hertz", "rapier-native", 1);
+    let err = Scenario::from_json(&native).expect_err("rapier-native has no oedometer cell");
+    assert_eq!(err.field(), "solver", "{err}");
     let s = Scenario::from_json(text).unwrap();
     let Kind::Oedometer(spec) = &s.kind else {
         panic!("not an oedometer")
