@@ -13,10 +13,15 @@
 //! * [`analysis`]: compression indices, grading curves, fractal dimensions, contact
 //!   statistics;
 //! * [`contacts`]: the narrow interface through which stress and breakage see contacts;
+//! * `rapier` (feature `rapier`): crushable grains inside any rapier3d-f64 app, with the
+//!   project's Hertz–Mindlin contacts (`rapier-hertz`) or rapier's solver
+//!   (`rapier-native`);
 //! * [`scenario`], [`scene`], [`io`]: scenario files, the scenes built from them, and
 //!   their outputs.
 //!
 //! All quantities are SI (m, s, kg, N, Pa) in f64.
+
+#![warn(missing_docs)]
 
 pub mod analysis;
 pub mod breakage;

@@ -28,7 +28,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario file; results go to DIR (default runs/<scenario name>).
+    /// Run a scenario file; results go to DIR (default `runs/<scenario name>`).
     Run {
         /// The scenario (JSON).
         file: PathBuf,
