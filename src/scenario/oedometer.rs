@@ -102,6 +102,15 @@ pub struct LoadingSpec {
     /// A level is reached when |σ/σ_target − 1| is below this (default 0.005).
     #[serde(default = "default_stress_tolerance")]
     pub stress_tolerance: f64,
+    /// A level that has not settled after this many breakage passes is recorded anyway,
+    /// flagged as not converged (default 400). Levels where grains keep breaking at
+    /// every pass reach it; each pass costs `breakage.interval` of simulated time.
+    #[serde(default = "default_max_passes")]
+    pub max_passes: u32,
+}
+
+fn default_max_passes() -> u32 {
+    400
 }
 
 fn default_speed() -> f64 {
@@ -271,6 +280,12 @@ impl OedometerSpec {
         positive("loading.max_stress", l.max_stress)?;
         positive("loading.max_platen_speed", l.max_platen_speed)?;
         positive("loading.stress_tolerance", l.stress_tolerance)?;
+        if l.max_passes == 0 {
+            return Err(ScenarioError::invalid(
+                "loading.max_passes",
+                "must be at least 1".to_string(),
+            ));
+        }
         if l.max_stress < l.increment {
             return Err(ScenarioError::invalid(
                 "loading.max_stress",

@@ -22,9 +22,6 @@ use std::time::Instant;
 
 /// Seating stress of the platen after preparation, as a fraction of the first increment.
 pub(super) const SEATING_FRACTION: f64 = 0.01;
-/// A level that has not settled after this many breakage intervals is recorded anyway,
-/// flagged as not converged.
-pub(super) const MAX_PASSES_PER_LEVEL: u32 = 400;
 /// Steps between checks of finiteness and containment.
 const CHECK_INTERVAL: u64 = 2000;
 /// Steps between checks of the time step against the contacts' stability limit (the
@@ -52,6 +49,8 @@ pub struct Stage {
     pub time_step: f64,
     /// Whether the level settled (stress held, no breakage in the last pass).
     pub converged: bool,
+    /// Breakage passes the level took (each `breakage.interval` of simulated time).
+    pub passes: u32,
     /// The deepest particle–wall overlap δ/r seen at any step of the level: a check that
     /// fragments released against a platen stay well short of its surface.
     pub deepest_wall_overlap: f64,
@@ -102,9 +101,9 @@ pub(super) fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
 /// The checkpoint file in a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 /// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
-const CHECKPOINT_VERSION: u32 = 2;
+const CHECKPOINT_VERSION: u32 = 3;
 
-pub(super) const COMPRESSION_COLUMNS: [&str; 13] = [
+pub(super) const COMPRESSION_COLUMNS: [&str; 14] = [
     "vertical_stress",
     "voids_ratio",
     "particles",
@@ -114,6 +113,7 @@ pub(super) const COMPRESSION_COLUMNS: [&str; 13] = [
     "steps",
     "time_step",
     "converged",
+    "breakage_passes",
     "fractal_dimension",
     "same_size_fraction",
     "deepest_wall_overlap",
@@ -274,7 +274,7 @@ impl OedometerRun {
                 self.platen,
                 self.area,
                 target,
-                loading.stress_tolerance,
+                (loading.stress_tolerance, loading.max_passes),
             )?;
             let wall = wall_before + clock.elapsed().as_secs_f64();
             let stage = record_stage(
@@ -360,6 +360,7 @@ pub(super) fn write_rows(
         stage.steps as f64,
         stage.time_step,
         if stage.converged { 1.0 } else { 0.0 },
+        f64::from(stage.passes),
         stage.fractal.as_ref().map_or(f64::NAN, |f| f.dimension),
         stage.same_size_fraction,
         stage.deepest_wall_overlap,
@@ -374,13 +375,14 @@ pub(super) fn write_rows(
 /// The progress line of a level: σ, e, particle count and the estimated time left (s).
 pub(super) fn print_progress(stage: &Stage, left: f64) {
     eprintln!(
-        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}  {}  elapsed {:.0} s, ~{:.0} s left",
+        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}  {} passes, {}  elapsed {:.0} s, ~{:.0} s left",
         stage.vertical_stress / 1e6,
         stage.voids_ratio,
         stage.particles,
         stage.breakages,
         stage.time_step,
         stage.deepest_wall_overlap,
+        stage.passes,
         if stage.converged { "settled" } else { "NOT settled" },
         stage.wall_time,
         left
@@ -404,8 +406,10 @@ pub(super) fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
 /// How a level was held.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Held {
-    /// Settled within [`MAX_PASSES_PER_LEVEL`] passes.
+    /// Settled within `loading.max_passes` passes.
     pub(super) converged: bool,
+    /// Breakage passes the level took.
+    pub(super) passes: u32,
     /// Deepest wall overlap δ/r at any step.
     pub(super) deepest_wall_overlap: f64,
     /// Times the step was lowered to stay below the contacts' stability limit.
@@ -421,7 +425,7 @@ fn hold_level(
     platen: usize,
     area: f64,
     target: f64,
-    tolerance: f64,
+    (tolerance, max_passes): (f64, u32),
 ) -> Result<Held, SceneError> {
     let mut passes = 0;
     let mut deepest = 0.0_f64;
@@ -451,9 +455,10 @@ fn hold_level(
         let stress = dem.walls()[platen].force.z / area;
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
-        if settled || passes >= MAX_PASSES_PER_LEVEL {
+        if settled || passes >= max_passes {
             return Ok(Held {
                 converged: settled,
+                passes,
                 deepest_wall_overlap: deepest,
                 time_step_reductions: dem.time_step_reductions() - reductions_before,
             });
@@ -496,6 +501,7 @@ pub(super) fn stage_of(
         steps: cell.steps,
         time_step: cell.time_step,
         converged: held.converged,
+        passes: held.passes,
         deepest_wall_overlap: held.deepest_wall_overlap,
         time_step_reductions: held.time_step_reductions,
         wall_time,

@@ -10,7 +10,7 @@ use super::error::SceneError;
 use super::oedometer::plots;
 use super::oedometer::{
     loading_analysis, print_progress, stage_of, targets, write_rows, CellState, Held,
-    OedometerSummary, COMPRESSION_COLUMNS, MAX_PASSES_PER_LEVEL, SEATING_FRACTION,
+    OedometerSummary, COMPRESSION_COLUMNS, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
@@ -218,9 +218,10 @@ fn hold_level(
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
         broke = 0;
-        if settled || passes >= MAX_PASSES_PER_LEVEL {
+        if settled || passes >= setup.loading.max_passes {
             return Ok(Held {
                 converged: settled,
+                passes,
                 deepest_wall_overlap: deepest,
                 time_step_reductions: reductions,
             });
