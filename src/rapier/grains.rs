@@ -301,6 +301,8 @@ impl CrushableGrains {
 
     /// The contacts of the last step (grain–grain, and grain–other collider as
     /// [`Partner::Wall`] numbered in order of first contact, see [`Self::other_collider`]).
+    /// After a step in which grains broke, the records still index the particle store as
+    /// it was before the replacement, until the next step.
     pub fn contacts(&self) -> &[ContactRecord] {
         &self.state.contacts
     }
