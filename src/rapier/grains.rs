@@ -10,7 +10,7 @@ use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
 use crate::particles::{ParticleStore, Sphere, NO_FAMILY};
-use crate::solver::timestep::{density_scale_for, rayleigh_time};
+use crate::solver::timestep::{contact_stability_limit, density_scale_for, rayleigh_time};
 use crate::solver::TimeStep;
 use crate::strength::StrengthModel;
 use crate::walls::Wall;
@@ -214,6 +214,8 @@ struct GrainState {
     mass_scale: f64,
     /// Target step of density scaling and the safety factor it assumes.
     density_scaling: Option<(f64, f64)>,
+    /// E*, G* of material pairs, indexed `a * materials.len() + b`.
+    pair_moduli: Vec<EffectiveModuli>,
     /// Restitution handed to rapier's solver in Native mode: 1 without damping, e for
     /// viscous damping, 0 for local damping.
     restitution: f64,
@@ -264,6 +266,12 @@ impl CrushableGrains {
                     Damping::Viscous { restitution } => restitution,
                     Damping::Local { .. } => 0.0,
                 },
+                pair_moduli: (0..materials.len() * materials.len())
+                    .map(|k| {
+                        let n = materials.len();
+                        EffectiveModuli::between(&materials[k / n], &materials[k % n])
+                    })
+                    .collect(),
                 materials: materials.clone(),
             },
             materials,
@@ -389,14 +397,7 @@ impl CrushableGrains {
                 k_sum[j] += k;
             }
         }
-        let omega2 = (0..p.len())
-            .map(|i| 2.0 * k_sum[i] / p.inertial_mass(i))
-            .fold(0.0, f64::max);
-        if omega2 > 0.0 {
-            2.0 / omega2.sqrt()
-        } else {
-            f64::INFINITY
-        }
+        contact_stability_limit(&k_sum, p)
     }
 
     /// Keeps the world's step below [`Self::stability_limit`] in Hertz mode: a fixed
@@ -451,7 +452,7 @@ impl CrushableGrains {
         match self.config.mode {
             ContactMode::Hertz => {
                 self.state
-                    .hertz_contacts(world, &self.materials, &self.config, &self.law, dt);
+                    .hertz_contacts(world, &self.config, &self.law, dt);
                 self.state
                     .apply_loads(world, self.config.damping.local_alpha());
                 let filter = GrainContactFilter {
@@ -574,18 +575,10 @@ impl GrainState {
 
     /// The Hertz–Mindlin contacts of every grain with every analytic wall; the walls'
     /// reaction forces are summed into their `force`.
-    fn wall_contacts(
-        &mut self,
-        materials: &[Material],
-        law: &ContactLaw,
-        dt: f64,
-        live: &mut HashMap<(u64, u64), Vector>,
-    ) {
-        for wall in &mut self.walls {
-            wall.force = Vector::zeros();
-        }
-        let p = &self.store;
+    fn wall_contacts(&mut self, law: &ContactLaw, dt: f64, live: &mut HashMap<(u64, u64), Vector>) {
+        let (p, history, contacts) = (&self.store, &self.history, &mut self.contacts);
         for (w, wall) in self.walls.iter_mut().enumerate() {
+            wall.force = Vector::zeros();
             for i in 0..p.len() {
                 let Some(t) = wall.shape.touch(&p.position[i], p.radius[i]) else {
                     continue;
@@ -596,7 +589,7 @@ impl GrainState {
                 let n = t.normal;
                 let li = p.radius[i] - 0.5 * t.overlap;
                 let v_rel = wall.velocity - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
-                let em = EffectiveModuli::with_wall(&materials[p.material[i]], &wall.material);
+                let em = EffectiveModuli::with_wall(&self.materials[p.material[i]], &wall.material);
                 let pair = ContactPair {
                     e_eff: em.young,
                     g_eff: em.shear,
@@ -605,31 +598,15 @@ impl GrainState {
                     friction: wall.friction,
                 };
                 let key = (p.id[i], ANALYTIC_WALL_KEY + w as u64);
-                let with_history = wall.friction > 0.0;
-                let mut xi = self
-                    .history
-                    .get(&key)
-                    .copied()
-                    .unwrap_or_else(Vector::zeros);
-                let f = law.evaluate(
-                    &pair,
-                    t.overlap,
-                    &n,
-                    &v_rel,
-                    with_history.then_some(&mut xi),
-                    dt,
-                );
-                if with_history {
-                    live.insert(key, xi);
-                }
-                wall.force -= f.total;
-                self.contacts.push(ContactRecord {
+                let force = evaluate(law, &pair, (t.overlap, &n, &v_rel), history, key, dt, live);
+                wall.force -= force;
+                contacts.push(ContactRecord {
                     particle: i,
                     partner: Partner::Wall(w),
                     point: p.position[i] + n * li,
                     normal: n,
                     overlap: t.overlap,
-                    force: f.total,
+                    force,
                 });
             }
         }
@@ -648,54 +625,38 @@ impl GrainState {
     fn hertz_contacts(
         &mut self,
         world: &PhysicsWorld,
-        materials: &[Material],
         config: &GrainsConfig,
         law: &ContactLaw,
         dt: f64,
     ) {
         self.contacts.clear();
-        let with_history = config.friction > 0.0;
-        let mut live: HashMap<(u64, u64), Vector> = HashMap::new();
+        let mut live: HashMap<(u64, u64), Vector> = HashMap::with_capacity(self.history.len());
         for pair in world.narrow_phase.contact_pairs() {
             let (a, b) = (pair.collider1, pair.collider2);
             let record = match (self.index.get(a), self.index.get(b)) {
-                (Some(i), Some(j)) => self.grain_pair(
-                    i.min(j),
-                    i.max(j),
-                    materials,
-                    config,
-                    law,
-                    dt,
-                    with_history,
-                    &mut live,
-                ),
-                (Some(i), None) => {
-                    self.grain_other(world, i, b, materials, config, law, dt, &mut live)
+                (Some(i), Some(j)) => {
+                    self.grain_pair(i.min(j), i.max(j), config, law, dt, &mut live)
                 }
-                (None, Some(j)) => {
-                    self.grain_other(world, j, a, materials, config, law, dt, &mut live)
-                }
+                (Some(i), None) => self.grain_other(world, i, b, config, law, dt, &mut live),
+                (None, Some(j)) => self.grain_other(world, j, a, config, law, dt, &mut live),
                 (None, None) => None,
             };
             if let Some(r) = record {
                 self.contacts.push(r);
             }
         }
-        self.wall_contacts(materials, law, dt, &mut live);
+        self.wall_contacts(law, dt, &mut live);
         // History lives exactly as long as the contact.
         self.history = live;
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn grain_pair(
-        &mut self,
+        &self,
         i: usize,
         j: usize,
-        materials: &[Material],
         config: &GrainsConfig,
         law: &ContactLaw,
         dt: f64,
-        with_history: bool,
         live: &mut HashMap<(u64, u64), Vector>,
     ) -> Option<ContactRecord> {
         let p = &self.store;
@@ -710,7 +671,7 @@ impl GrainState {
         let (li, lj) = (ri - 0.5 * overlap, rj - 0.5 * overlap);
         let v_rel = (p.velocity[j] - p.angular_velocity[j].cross(&n) * lj)
             - (p.velocity[i] + p.angular_velocity[i].cross(&n) * li);
-        let em = EffectiveModuli::between(&materials[p.material[i]], &materials[p.material[j]]);
+        let em = self.pair_moduli[p.material[i] * self.materials.len() + p.material[j]];
         let pair = ContactPair {
             e_eff: em.young,
             g_eff: em.shear,
@@ -719,22 +680,15 @@ impl GrainState {
             friction: config.friction,
         };
         let key = (p.id[i], p.id[j]);
-        let mut xi = self
-            .history
-            .get(&key)
-            .copied()
-            .unwrap_or_else(Vector::zeros);
-        let f = law.evaluate(
+        let force = evaluate(
+            law,
             &pair,
-            overlap,
-            &n,
-            &v_rel,
-            with_history.then_some(&mut xi),
+            (overlap, &n, &v_rel),
+            &self.history,
+            key,
             dt,
+            live,
         );
-        if with_history {
-            live.insert(key, xi);
-        }
         let siblings = p.family[i] == p.family[j] && p.family[i] != NO_FAMILY;
         let scale = if siblings && config.release_time > 0.0 {
             ((self.time - p.birth[i]) / config.release_time).clamp(0.0, 1.0)
@@ -747,7 +701,7 @@ impl GrainState {
             point: p.position[i] + n * li,
             normal: n,
             overlap,
-            force: f.total * scale,
+            force: force * scale,
         })
     }
 
@@ -757,15 +711,14 @@ impl GrainState {
         world: &PhysicsWorld,
         i: usize,
         other: ColliderHandle,
-        materials: &[Material],
         config: &GrainsConfig,
         law: &ContactLaw,
         dt: f64,
         live: &mut HashMap<(u64, u64), Vector>,
     ) -> Option<ContactRecord> {
         let co = world.colliders.get(other)?;
-        let p = &self.store;
-        let centre = p.position[i];
+        let centre = self.store.position[i];
+        let ri = self.store.radius[i];
         // The exact geometry of a sphere against any shape: the nearest point of the
         // shape's boundary to the centre. (parry 0.31's `query::contact` of a ball of
         // r = 10 mm, 0.1 mm into a half-space, returned dist = −19.9 mm here.)
@@ -778,16 +731,17 @@ impl GrainState {
             return None;
         }
         let (n, overlap) = if proj.is_inside {
-            (-to_surface / d, p.radius[i] + d)
+            (-to_surface / d, ri + d)
         } else {
-            (to_surface / d, p.radius[i] - d)
+            (to_surface / d, ri - d)
         };
         if overlap <= 0.0 {
             return None;
         }
-        let ri = p.radius[i];
+        let k = self.other(other);
+        let p = &self.store;
         let li = ri - 0.5 * overlap;
-        let point = p.position[i] + n * li;
+        let point = centre + n * li;
         let v_other = co
             .parent()
             .and_then(|h| world.bodies.get(h))
@@ -799,41 +753,31 @@ impl GrainState {
             .wall_materials
             .get(&other)
             .unwrap_or(&config.wall_material);
-        let em = EffectiveModuli::with_wall(&materials[p.material[i]], wall);
-        let friction = co.friction();
-        let with_history = friction > 0.0;
+        let em = EffectiveModuli::with_wall(&self.materials[p.material[i]], wall);
         let pair = ContactPair {
             e_eff: em.young,
             g_eff: em.shear,
             r_eff: ri,
             m_eff: p.inertial_mass(i),
-            friction,
+            friction: co.friction(),
         };
-        let k = self.other(other);
-        let key = (self.store.id[i], u64::MAX - k as u64);
-        let mut xi = self
-            .history
-            .get(&key)
-            .copied()
-            .unwrap_or_else(Vector::zeros);
-        let f = law.evaluate(
+        let key = (p.id[i], u64::MAX - k as u64);
+        let force = evaluate(
+            law,
             &pair,
-            overlap,
-            &n,
-            &v_rel,
-            with_history.then_some(&mut xi),
+            (overlap, &n, &v_rel),
+            &self.history,
+            key,
             dt,
+            live,
         );
-        if with_history {
-            live.insert(key, xi);
-        }
         Some(ContactRecord {
             particle: i,
             partner: Partner::Wall(k),
             point,
             normal: n,
             overlap,
-            force: f.total,
+            force,
         })
     }
 
@@ -983,6 +927,27 @@ impl GrainState {
             }
         }
     }
+}
+
+/// The contact law's force on the grain (N) for `pair` at (overlap, normal, relative
+/// velocity), with the tangential history of `key` read from `history` and carried into
+/// `live` for the next step when the contact has friction (none is kept otherwise).
+fn evaluate(
+    law: &ContactLaw,
+    pair: &ContactPair,
+    (overlap, n, v_rel): (f64, &Vector, &Vector),
+    history: &HashMap<(u64, u64), Vector>,
+    key: (u64, u64),
+    dt: f64,
+    live: &mut HashMap<(u64, u64), Vector>,
+) -> Vector {
+    if pair.friction <= 0.0 {
+        return law.evaluate(pair, overlap, n, v_rel, None, dt).total;
+    }
+    let mut xi = history.get(&key).copied().unwrap_or_else(Vector::zeros);
+    let f = law.evaluate(pair, overlap, n, v_rel, Some(&mut xi), dt);
+    live.insert(key, xi);
+    f.total
 }
 
 /// A collider's current world pose, from its parent body: a collider's own `position()`

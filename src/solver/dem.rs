@@ -7,7 +7,7 @@
 
 use super::config::DemConfig;
 use super::parallel::zip_chunks;
-use super::timestep::{density_scale_for, rayleigh_time, TimeStep};
+use super::timestep::{contact_stability_limit, density_scale_for, rayleigh_time, TimeStep};
 use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
@@ -341,14 +341,7 @@ impl DemSolver {
                 k_sum[i] += hertz::normal_stiffness(e, p.radius[i], s.overlap);
             }
         }
-        let omega2 = (0..p.len())
-            .map(|i| 2.0 * k_sum[i] / p.inertial_mass(i))
-            .fold(0.0, f64::max);
-        if omega2 > 0.0 {
-            2.0 / omega2.sqrt()
-        } else {
-            f64::INFINITY
-        }
+        contact_stability_limit(&k_sum, p)
     }
 
     /// Keeps the time step below the stability limit of the current contacts. With a

@@ -33,6 +33,23 @@ pub fn density_scale_for(target_dt: f64, safety: f64, r: f64, material: &Materia
     (target_dt / dt).powi(2).max(1.0)
 }
 
+/// The stability limit 2/ω_max (s) of particles whose contacts have summed stiffness
+/// `k_sum[i]` (N/m) each, with ω_max² bounded by max_i 2 k_sum[i] / m_i (Gershgorin on
+/// M⁻¹K; exact for an isolated pair of equal spheres), m_i the inertial mass. Infinite
+/// without contacts.
+pub fn contact_stability_limit(k_sum: &[f64], particles: &crate::particles::ParticleStore) -> f64 {
+    let omega2 = k_sum
+        .iter()
+        .enumerate()
+        .map(|(i, k)| 2.0 * k / particles.inertial_mass(i))
+        .fold(0.0, f64::max);
+    if omega2 > 0.0 {
+        2.0 / omega2.sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
