@@ -157,6 +157,23 @@ impl ParticleStore {
             .collect()
     }
 
+    /// The first particle whose position, velocity or spin is not finite, as a readable
+    /// message naming it and the simulated `time` (s).
+    pub fn check_finite(&self, time: f64) -> Result<(), String> {
+        let finite = |v: &Vector| v.iter().all(|x| x.is_finite());
+        match (0..self.len()).find(|&i| {
+            !(finite(&self.position[i])
+                && finite(&self.velocity[i])
+                && finite(&self.angular_velocity[i]))
+        }) {
+            Some(i) => Err(format!(
+                "particle {i} (id {}) has a non-finite state at t = {time:.6e} s",
+                self.id[i]
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Removes particle `i` by moving the last particle into its slot (O(1)).
     pub fn swap_remove(&mut self, i: usize) {
         self.position.swap_remove(i);

@@ -77,6 +77,20 @@ impl Default for GrainsConfig {
 }
 
 impl GrainsConfig {
+    /// The grain settings a `DemConfig` describes: friction, damping and time-step rule,
+    /// in `mode`. Density scaling is not carried over: in rapier a scaled mass is also a
+    /// scaled weight, so a scene sets [`Self::density_scaling`] itself where there is no
+    /// gravity.
+    pub fn from_dem(config: &crate::solver::DemConfig, mode: ContactMode) -> Self {
+        Self {
+            mode,
+            friction: config.particle_friction,
+            damping: config.damping,
+            time_step: config.time_step,
+            ..Self::default()
+        }
+    }
+
     /// Sets the contact mode.
     pub fn with_mode(mut self, mode: ContactMode) -> Self {
         self.mode = mode;
@@ -205,6 +219,10 @@ struct GrainState {
     /// Tangential displacement by (grain id, partner key); only with friction.
     history: HashMap<(u64, u64), Vector>,
     reactions: Vec<Reaction>,
+    /// Force and torque of each grain, reused from step to step.
+    loads: (Vec<Vector>, Vec<Vector>),
+    /// The previous step's history map, kept for its allocation.
+    spare_history: HashMap<(u64, u64), Vector>,
     time: f64,
     dt_dirty: bool,
     /// Handles of the breakages applied during the current step.
@@ -248,6 +266,8 @@ impl CrushableGrains {
                 contacts: Vec::new(),
                 history: HashMap::new(),
                 reactions: Vec::new(),
+                loads: (Vec::new(), Vec::new()),
+                spare_history: HashMap::new(),
                 time: 0.0,
                 dt_dirty: true,
                 replaced: Vec::new(),
@@ -630,7 +650,8 @@ impl GrainState {
         dt: f64,
     ) {
         self.contacts.clear();
-        let mut live: HashMap<(u64, u64), Vector> = HashMap::with_capacity(self.history.len());
+        let mut live = std::mem::take(&mut self.spare_history);
+        live.clear();
         for pair in world.narrow_phase.contact_pairs() {
             let (a, b) = (pair.collider1, pair.collider2);
             let record = match (self.index.get(a), self.index.get(b)) {
@@ -647,7 +668,7 @@ impl GrainState {
         }
         self.wall_contacts(law, dt, &mut live);
         // History lives exactly as long as the contact.
-        self.history = live;
+        self.spare_history = std::mem::replace(&mut self.history, live);
     }
 
     fn grain_pair(
@@ -785,8 +806,11 @@ impl GrainState {
     /// `alpha`), and adds the reactions to the app's dynamic bodies.
     fn apply_loads(&mut self, world: &mut PhysicsWorld, alpha: f64) {
         let n = self.store.len();
-        let mut force = vec![Vector::zeros(); n];
-        let mut torque = vec![Vector::zeros(); n];
+        let (mut force, mut torque) = std::mem::take(&mut self.loads);
+        force.clear();
+        force.resize(n, Vector::zeros());
+        torque.clear();
+        torque.resize(n, Vector::zeros());
         self.reactions.clear();
         for c in &self.contacts {
             let i = c.particle;
@@ -846,6 +870,7 @@ impl GrainState {
                 rb.add_torque(to_rapier(&r.torque), true);
             }
         }
+        self.loads = (force, torque);
     }
 
     /// Removes the reactions added before the step from the app's bodies.

@@ -133,13 +133,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         time_step: dem.dt(),
         steps: dem.steps(),
         contacts: episodes,
-        particles: (0..p.len())
-            .map(|i| ParticleOutcome {
-                velocity: p.velocity[i].into(),
-                angular_velocity: p.angular_velocity[i].into(),
-                max_octahedral_shear: max_q[i],
-            })
-            .collect(),
+        particles: outcomes(p, &max_q),
         walls: dem
             .walls()
             .iter()
@@ -152,6 +146,17 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         kinetic_energy: [ke0, p.kinetic_energy()],
         time_step_reductions: dem.time_step_reductions(),
     })
+}
+
+/// Each particle's final velocities and its peak q over the run (`max_q`, Pa).
+pub(super) fn outcomes(p: &ParticleStore, max_q: &[f64]) -> Vec<ParticleOutcome> {
+    (0..p.len())
+        .map(|i| ParticleOutcome {
+            velocity: p.velocity[i].into(),
+            angular_velocity: p.angular_velocity[i].into(),
+            max_octahedral_shear: max_q[i],
+        })
+        .collect()
 }
 
 /// Gives the episodes still open at the end of the run (time `t`, s) their duration so

@@ -5,7 +5,7 @@
 
 use super::error::SceneError;
 use super::impact::{
-    close_open_episodes, track_contacts, ContactEpisode, ImpactSummary, Open, ParticleOutcome,
+    close_open_episodes, outcomes, track_contacts, ContactEpisode, ImpactSummary, Open,
     WallOutcome, FINITE_CHECK_INTERVAL,
 };
 use crate::contacts::{ContactRecord, ContactSource, Partner};
@@ -61,13 +61,7 @@ pub fn run_impact_rapier(
     world.gravity = to_rapier(&config.gravity);
     let mut grains = CrushableGrains::new(
         setup.materials.clone(),
-        GrainsConfig {
-            mode,
-            friction: config.particle_friction,
-            damping: config.damping,
-            time_step: config.time_step,
-            ..GrainsConfig::default()
-        },
+        GrainsConfig::from_dem(&config, mode),
         None,
         0,
     );
@@ -150,13 +144,7 @@ pub fn run_impact_rapier(
         time_step: world.integration_parameters.dt,
         steps,
         contacts: episodes,
-        particles: (0..p.len())
-            .map(|i| ParticleOutcome {
-                velocity: p.velocity[i].into(),
-                angular_velocity: p.angular_velocity[i].into(),
-                max_octahedral_shear: max_q[i],
-            })
-            .collect(),
+        particles: outcomes(p, &max_q),
         walls: wall_force
             .iter()
             .zip(max_wall_force)
@@ -171,17 +159,10 @@ pub fn run_impact_rapier(
 }
 
 fn check_finite(grains: &CrushableGrains) -> Result<(), SceneError> {
-    let p = grains.particles();
-    match (0..p.len()).find(|&i| {
-        !(p.position[i].iter().all(|v| v.is_finite())
-            && p.velocity[i].iter().all(|v| v.is_finite()))
-    }) {
-        Some(i) => Err(SceneError::Unstable(format!(
-            "particle {i} has a non-finite state at t = {:.6e} s",
-            grains.time()
-        ))),
-        None => Ok(()),
-    }
+    grains
+        .particles()
+        .check_finite(grains.time())
+        .map_err(SceneError::Unstable)
 }
 
 /// Every centre on the particles' side of every wall, the walls moved to the end time.

@@ -98,6 +98,17 @@ pub(super) fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
     t
 }
 
+/// The sieve sizes of a sample's gradings (m): the standard series below its largest
+/// grain.
+pub(super) fn sieves_for(setup: &OedometerSetup) -> Vec<f64> {
+    let d_max = setup
+        .sample
+        .diameter
+        .or(setup.sample.grading.map(|g| g.d_max))
+        .unwrap_or(2e-3);
+    standard_sieves(d_max)
+}
+
 /// The checkpoint file in a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 /// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
@@ -179,11 +190,6 @@ impl OedometerRun {
             CrushingLayer::new(setup.strength, setup.breakage, seed ^ 0x9e37_79b9_7f4a_7c15);
         layer.register(dem.particles());
         layer.restart_clock(dem.time());
-        let d_max = setup
-            .sample
-            .diameter
-            .or(setup.sample.grading.map(|g| g.d_max))
-            .unwrap_or(2e-3);
         Ok(Self {
             version: CHECKPOINT_VERSION,
             setup: setup.clone(),
@@ -198,7 +204,7 @@ impl OedometerRun {
             platen,
             area,
             solid,
-            sieves: standard_sieves(d_max),
+            sieves: sieves_for(setup),
             summary: OedometerSummary {
                 initial_voids_ratio: e0,
                 seating_stress: seating,

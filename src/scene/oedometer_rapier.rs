@@ -9,15 +9,15 @@ use super::error::SceneError;
 #[cfg(feature = "plot")]
 use super::oedometer::plots;
 use super::oedometer::{
-    loading_analysis, print_progress, stage_of, targets, write_rows, CellState, Held,
+    loading_analysis, print_progress, sieves_for, stage_of, targets, write_rows, CellState, Held,
     OedometerSummary, COMPRESSION_COLUMNS, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
-use crate::analysis::{analyse_compression, percent_passing, standard_sieves, voids_ratio};
+use crate::analysis::{analyse_compression, percent_passing, voids_ratio};
 use crate::contacts::Partner;
 use crate::io::Table;
-use crate::rapier::{CrushableGrains, GrainsConfig};
+use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
 use crate::scenario::OedometerSetup;
 use crate::solver::DemConfig;
 use rand::SeedableRng;
@@ -60,13 +60,11 @@ pub fn run_oedometer_rapier(
         world: PhysicsWorld::new(),
         grains: CrushableGrains::new(
             setup.materials.clone(),
+            // No gravity in the cell, so density scaling is exact here.
             GrainsConfig {
-                friction: config.particle_friction,
-                damping: config.damping,
-                time_step: config.time_step,
                 density_scaling: config.density_scaling,
                 release_time: setup.release_time,
-                ..GrainsConfig::default()
+                ..GrainsConfig::from_dem(&config, ContactMode::Hertz)
             },
             // The same strength stream as the `dem` oedometer.
             Some((setup.strength, setup.breakage)),
@@ -96,12 +94,7 @@ pub fn run_oedometer_rapier(
             p.len()
         );
     }
-    let d_max = setup
-        .sample
-        .diameter
-        .or(setup.sample.grading.map(|g| g.d_max))
-        .unwrap_or(2e-3);
-    let sieves = standard_sieves(d_max);
+    let sieves = sieves_for(setup);
     let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
     let mut psd = Table::create(
         &dir.join("psd.csv"),
@@ -201,13 +194,9 @@ fn hold_level(
                 .enforce_stability(&mut cell.world)
                 .map_err(SceneError::Unstable)?;
             reductions += u64::from(lowered.is_some());
-            let p = g.particles();
-            if !p.position.iter().all(|x| x.iter().all(|v| v.is_finite())) {
-                return Err(SceneError::Unstable(format!(
-                    "a grain has a non-finite state at t = {:.6e} s",
-                    g.time()
-                )));
-            }
+            g.particles()
+                .check_finite(g.time())
+                .map_err(SceneError::Unstable)?;
         }
         if g.time() < next_pass {
             continue;

@@ -48,13 +48,7 @@ fn crush_one(
     };
     let mut grains = CrushableGrains::new(
         setup.materials.clone(),
-        GrainsConfig {
-            mode,
-            friction: config.particle_friction,
-            damping: config.damping,
-            time_step: config.time_step,
-            ..GrainsConfig::default()
-        },
+        GrainsConfig::from_dem(&config, mode),
         Some((setup.strength, breakage)),
         seed,
     );
@@ -131,8 +125,7 @@ fn crush_one(
             };
             return Ok((test, world.integration_parameters.dt));
         }
-        let p = grains.particles();
-        let finite = p.position.iter().all(|x| x.iter().all(|v| v.is_finite()));
+        let finite = grains.particles().check_finite(grains.time()).is_ok();
         if travel > max_travel || !finite || grains.grain_of(grain).is_none() {
             return Err(SceneError::Unstable(format!(
                 "single-particle test with seed {seed}: no failure after a platen travel of {travel:.3e} m (strength {strength:.3e} Pa)"

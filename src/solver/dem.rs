@@ -281,19 +281,7 @@ impl DemSolver {
 
     /// The first particle or wall whose state is not finite, as a readable message.
     pub fn check_finite(&self) -> Result<(), String> {
-        let p = &self.particles;
-        for i in 0..p.len() {
-            let ok = p.position[i].iter().all(|v| v.is_finite())
-                && p.velocity[i].iter().all(|v| v.is_finite())
-                && p.angular_velocity[i].iter().all(|v| v.is_finite());
-            if !ok {
-                return Err(format!(
-                    "particle {} (id {}) has a non-finite state at t = {:.6e} s",
-                    i, p.id[i], self.time
-                ));
-            }
-        }
-        Ok(())
+        self.particles.check_finite(self.time)
     }
 
     /// The first particle whose centre has crossed a wall (it has left its container),

@@ -762,9 +762,8 @@ fn rapier_window(
     }
     let wall_s = start.elapsed().as_secs_f64();
     let q = grains.particles();
-    if let Some(i) = (0..q.len()).find(|&i| !q.position[i].iter().all(|x| x.is_finite())) {
-        bail!("{phase}: grain {i} became non-finite");
-    }
+    q.check_finite(grains.time())
+        .map_err(|e| anyhow::anyhow!("{phase}: {e}"))?;
     let touching = grains
         .contacts()
         .iter()
