@@ -13,7 +13,7 @@ use rapier3d_f64::prelude::*;
 use rapier_crush::analysis::voids_ratio;
 use rapier_crush::rapier::{CrushableGrains, GrainsConfig};
 use rapier_crush::scenario::{Kind, Scenario};
-use rapier_crush::scene::prepare_oedometer;
+use rapier_crush::scene::{prepare_oedometer, PlatenServo};
 use rapier_crush::{BreakageConfig, Sphere};
 
 /// A smaller and weaker cousin of `scenarios/silica_sand.json`, so that grains break
@@ -68,17 +68,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         voids_ratio(area, dem.walls()[platen].shape.origin().z, solid)
     );
 
-    let (v_max, band, ramp) = (0.1, 0.2e6, 1e-4);
-    let mut speed = 0.0_f64;
+    // The oedometer's own servo law: speed ∝ stress error, capped, acceleration-limited.
+    let mut servo = PlatenServo::new(0.1, 0.2e6);
     let mut broken = 0;
     for level in 1..=4 {
         let target = level as f64 * 1e6;
         let mut quiet = 0.0;
         loop {
             let stress = grains.walls()[platen].force.z / area;
-            let demand = v_max * ((target - stress) / band).clamp(-1.0, 1.0);
-            let dv = v_max * world.integration_parameters.dt / ramp;
-            speed += (demand - speed).clamp(-dv, dv);
+            let speed = servo.next_speed(world.integration_parameters.dt, stress, target);
             grains.walls_mut()[platen].velocity.z = -speed;
             let report = grains.step(&mut world, &(), &());
             broken += report.broken.len();

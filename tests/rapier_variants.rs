@@ -533,21 +533,18 @@ impl Cell for RapierCell {
 /// demand ∝ stress error, capped at 0.1 m/s, acceleration-limited) until the stress
 /// holds within 0.5 % with the platen at rest; returns the voids ratio at each.
 fn load(cell: &mut dyn Cell, area: f64, solid: f64, targets: &[f64]) -> Vec<f64> {
-    let (v_max, band, ramp) = (0.1, 0.05e6, 1e-4);
-    let mut speed = 0.0_f64;
+    let mut servo = rapier_crush::scene::PlatenServo::new(0.1, 0.05e6);
     targets
         .iter()
         .map(|&target| {
             for k in 0..2_000_000u64 {
                 let stress = cell.platen_force() / area;
-                let demand = v_max * ((target - stress) / band).clamp(-1.0, 1.0);
-                let dv = v_max * cell.dt() / ramp;
-                speed += (demand - speed).clamp(-dv, dv);
+                let speed = servo.next_speed(cell.dt(), stress, target);
                 cell.set_platen_velocity(-speed);
                 cell.step();
                 if k % 1000 == 999
                     && (stress / target - 1.0).abs() < 0.005
-                    && speed.abs() < 0.01 * v_max
+                    && servo.speed.abs() < 0.01 * servo.max_speed
                 {
                     break;
                 }

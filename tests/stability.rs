@@ -271,20 +271,18 @@ fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
             .unwrap();
     let (mut dem, area) = (prepared.dem, prepared.area);
     let (mass0, solid) = (dem.particles().total_mass(), dem.particles().solid_volume());
-    let (v_max, band, ramp) = (0.1, 5e6, 1e-4);
-    let mut speed = 0.0_f64;
+    let mut servo = rapier_crush::scene::PlatenServo::new(0.1, 5e6);
     for target in [25e6, 50e6, 100e6, 150e6] {
         let mut held = false;
         for k in 0..400_000u64 {
             let stress = dem.walls()[2].force.z / area;
-            let demand = v_max * ((target - stress) / band).clamp(-1.0, 1.0);
-            speed += (demand - speed).clamp(-v_max * dem.dt() / ramp, v_max * dem.dt() / ramp);
-            dem.walls_mut()[2].velocity = Vector::new(0.0, 0.0, -speed);
+            servo.update(&mut dem, 2, stress, target);
             dem.step();
             if k % 100 == 0 {
                 dem.enforce_stability().unwrap();
             }
-            if k % 1000 == 999 && (stress / target - 1.0).abs() < 0.005 && speed.abs() < 1e-3 {
+            if k % 1000 == 999 && (stress / target - 1.0).abs() < 0.005 && servo.speed.abs() < 1e-3
+            {
                 held = true;
                 break;
             }

@@ -913,42 +913,22 @@ impl GrainState {
                 point /= m.points.len() as f64;
                 // Force on collider 1 pushes it away from collider 2.
                 let f1 = -n * (impulse / dt);
-                let record = match (ia, ib) {
-                    (Some(i), Some(j)) if i < j => ContactRecord {
-                        particle: i,
-                        partner: Partner::Particle(j),
-                        point,
-                        normal: n,
-                        overlap: depth,
-                        force: f1,
-                    },
-                    (Some(i), Some(j)) => ContactRecord {
-                        particle: j,
-                        partner: Partner::Particle(i),
-                        point,
-                        normal: -n,
-                        overlap: depth,
-                        force: -f1,
-                    },
-                    (Some(i), None) => ContactRecord {
-                        particle: i,
-                        partner: Partner::Wall(self.other(b)),
-                        point,
-                        normal: n,
-                        overlap: depth,
-                        force: f1,
-                    },
-                    (None, Some(j)) => ContactRecord {
-                        particle: j,
-                        partner: Partner::Wall(self.other(a)),
-                        point,
-                        normal: -n,
-                        overlap: depth,
-                        force: -f1,
-                    },
+                // Seen from the grain: from collider 1's side, or flipped to collider 2's.
+                let (particle, partner, side) = match (ia, ib) {
+                    (Some(i), Some(j)) if i < j => (i, Partner::Particle(j), 1.0),
+                    (Some(i), Some(j)) => (j, Partner::Particle(i), -1.0),
+                    (Some(i), None) => (i, Partner::Wall(self.other(b)), 1.0),
+                    (None, Some(j)) => (j, Partner::Wall(self.other(a)), -1.0),
                     (None, None) => continue,
                 };
-                self.contacts.push(record);
+                self.contacts.push(ContactRecord {
+                    particle,
+                    partner,
+                    point,
+                    normal: n * side,
+                    overlap: depth,
+                    force: f1 * side,
+                });
             }
         }
     }
