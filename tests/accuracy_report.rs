@@ -1,6 +1,7 @@
 //! The short `crush accuracy` report, as CI runs it: the files are written, the impact
-//! error falls as the step shrinks and meets Hertz theory, and the elastic oedometer's
-//! voids ratios stay close to the fine reference.
+//! error falls as the step shrinks and meets Hertz theory, the elastic oedometer's
+//! voids ratios stay close to the fine reference, and the crushing case sets each error
+//! beside the seeds' scatter with a verdict that follows from its numbers.
 #![cfg(all(feature = "cli", feature = "rapier"))]
 
 use std::collections::HashMap;
@@ -17,16 +18,20 @@ fn the_short_accuracy_report_is_written_and_converges() {
     assert!(status.success());
     let csv = std::fs::read_to_string(dir.join("accuracy.csv")).unwrap();
     let mut error: HashMap<(String, String, String), f64> = HashMap::new();
+    let mut crushing = 0;
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        assert_eq!(f.len(), 5, "{line}");
+        assert_eq!(f.len(), 8, "{line}");
         let wall: f64 = f[4].parse().unwrap();
         assert!(wall > 0.0, "{line}");
-        error.insert(
-            (f[0].into(), f[1].into(), f[2].into()),
-            f[3].parse().unwrap(),
-        );
+        let err: f64 = f[3].parse().unwrap();
+        if f[0].starts_with("crushing") {
+            crushing += 1;
+            check_crushing_row(&f, err);
+        }
+        error.insert((f[0].into(), f[1].into(), f[2].into()), err);
     }
+    assert_eq!(crushing, 3, "Cc, yield and grading of the default protocol");
     let e = |case: &str, variant: &str, setting: &str| {
         error[&(case.to_string(), variant.to_string(), setting.to_string())]
     };
@@ -47,11 +52,43 @@ fn the_short_accuracy_report_is_written_and_converges() {
         let err = e("oedometer", "dem", setting);
         assert!(err < 1e-3, "oedometer at {setting}: |Δe| = {err}");
     }
-    assert!(std::fs::read_to_string(dir.join("accuracy.md"))
-        .unwrap()
-        .contains("| impact | dem |"));
+    let md = std::fs::read_to_string(dir.join("accuracy.md")).unwrap();
+    assert!(md.contains("| impact | dem |"));
+    assert!(md.contains("| crushing grading % | dem | default |"));
+    for seed in 1..=2 {
+        let run = dir.join(format!("crushing/dem_reference/seed{seed}"));
+        assert!(run.join("summary.json").exists(), "{}", run.display());
+    }
     if cfg!(feature = "plot") {
         assert!(dir.join("accuracy.svg").exists());
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A crushing row's verdict follows from its error and noise, and the default protocol
+/// stays near the strict reference: within two load increments (1 MPa) of yield and 20
+/// percentage points of grading, unless the two seeds' scatter is wider still.
+fn check_crushing_row(f: &[&str], err: f64) {
+    let verdict = f[7];
+    if err.is_nan() {
+        assert_eq!(verdict, "not measured", "{f:?}");
+        return;
+    }
+    let (scatter, noise): (f64, f64) = (f[5].parse().unwrap(), f[6].parse().unwrap());
+    assert!(scatter >= 0.0 && noise >= 0.0, "{f:?}");
+    let expected = if err <= noise {
+        "below scatter"
+    } else {
+        "resolved"
+    };
+    assert_eq!(verdict, expected, "{f:?}");
+    let bound: f64 = match f[0] {
+        "crushing yield MPa" => 1.0,
+        "crushing grading %" => 20.0,
+        _ => return,
+    };
+    assert!(
+        err <= bound.max(noise),
+        "{f:?}: error {err} above {bound} and the noise {noise}"
+    );
 }

@@ -235,6 +235,18 @@ impl OedometerRun {
         Ok(run)
     }
 
+    /// Replaces the solver settings (time step, damping, density scaling, friction)
+    /// for the levels still to load, keeping the packing and everything recorded, so
+    /// that one prepared packing can be loaded under several protocols. The scenario's
+    /// fragment-release settings are kept.
+    pub fn set_config(&mut self, config: DemConfig) {
+        self.dem.set_config(
+            config
+                .with_fragment_release_time(self.setup.release_time)
+                .with_energy_capped_release(self.setup.energy_cap),
+        );
+    }
+
     /// The scenario being run.
     pub fn setup(&self) -> &OedometerSetup {
         &self.setup

@@ -10,8 +10,8 @@
 //!   scaling and with lighter damping; the error is the largest |e − e_ref| over the
 //!   levels against the same packing loaded at 0.025 T_R.
 //!
-//! Not yet: (c) a crushing run against a strict-protocol reference, with the
-//! seed-to-seed scatter beside each error.
+//! * (c) `crushing`: a crushing oedometer (150 grains to 5 MPa) for each protocol on
+//!   the same seeds, against a strict-protocol reference; see [`crushing`].
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -31,6 +31,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
+mod crushing;
+
 /// Options of `crush accuracy`.
 #[derive(Args)]
 pub struct AccuracyArgs {
@@ -40,15 +42,34 @@ pub struct AccuracyArgs {
     /// A short version (fewer settings), as run by the test suite.
     #[arg(long)]
     pub short: bool,
+    /// Seeds per protocol of the crushing case (c) (default 6, or 2 with `--short`).
+    #[arg(long)]
+    pub seeds: Option<u64>,
 }
 
 /// One measured setting.
 struct Point {
-    case: &'static str,
+    case: String,
     variant: String,
     setting: String,
     error: f64,
+    /// Median wall time of one run (s).
     wall_s: f64,
+    /// For stochastic cases: the reference's seed-to-seed standard deviation and the
+    /// noise of the comparison (two standard errors of the difference of the means).
+    spread: Option<(f64, f64)>,
+}
+
+impl Point {
+    /// Whether the error can be told apart from the seeds' scatter.
+    fn verdict(&self) -> &'static str {
+        match self.spread {
+            None => "",
+            Some(_) if self.error.is_nan() => "not measured",
+            Some((_, noise)) if self.error <= noise => "below scatter",
+            Some(_) => "resolved",
+        }
+    }
 }
 
 /// Runs the report and writes its three files.
@@ -57,6 +78,8 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut points = impacts(args.short)?;
     points.extend(oedometer(args.short)?);
+    let seeds = args.seeds.unwrap_or(if args.short { 2 } else { 6 });
+    points.extend(crushing::crushing(args.short, seeds, &args.out)?);
     write_csv(&args.out, &points)?;
     write_markdown(&args.out, &points)?;
     #[cfg(feature = "plot")]
@@ -131,11 +154,12 @@ fn impacts(short: bool) -> Result<Vec<Point>> {
                 .fold(0.0, f64::max)
             });
             out.push(Point {
-                case: "impact",
+                case: "impact".into(),
                 variant: variant.into(),
                 setting: format!("safety {s}"),
                 error,
                 wall_s,
+                spread: None,
             });
         }
     }
@@ -207,11 +231,12 @@ fn oedometer(short: bool) -> Result<Vec<Point>> {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         out.push(Point {
-            case: "oedometer",
+            case: "oedometer".into(),
             variant: variant.into(),
             setting,
             error,
             wall_s,
+            spread: None,
         });
     }
     Ok(out)
@@ -255,12 +280,20 @@ fn load(packing: &DemSolver, config: DemConfig, area: f64, targets: &[f64]) -> R
 }
 
 fn write_csv(dir: &std::path::Path, points: &[Point]) -> Result<()> {
-    let mut text = String::from("case,variant,setting,error,wall_s\n");
+    let mut text = String::from("case,variant,setting,error,wall_s,scatter,noise,verdict\n");
     for p in points {
+        let (scatter, noise) = p.spread.map_or((String::new(), String::new()), |(s, n)| {
+            (format!("{s:e}"), format!("{n:e}"))
+        });
         writeln!(
             text,
-            "{},{},{},{:e},{:e}",
-            p.case, p.variant, p.setting, p.error, p.wall_s
+            "{},{},{},{:e},{:e},{scatter},{noise},{}",
+            p.case,
+            p.variant,
+            p.setting,
+            p.error,
+            p.wall_s,
+            p.verdict()
         )?;
     }
     let path = dir.join("accuracy.csv");
@@ -271,22 +304,57 @@ fn write_markdown(dir: &std::path::Path, points: &[Point]) -> Result<()> {
     let mut text = String::from(
         "# Work-precision report\n\n(a) impact: largest relative error of duration, peak overlap and peak force against Hertz theory. (b) oedometer: largest |e − e_ref| over four levels to 1 MPa against 0.025 T_R. Wall time: median of 5 runs for (a), one run for (b).\n\n| case | variant | setting | error | wall time (s) |\n|---|---|---|---|---|\n",
     );
-    for p in points {
+    for p in points.iter().filter(|p| p.spread.is_none()) {
         writeln!(
             text,
             "| {} | {} | {} | {:.2e} | {:.3e} |",
             p.case, p.variant, p.setting, p.error, p.wall_s
         )?;
     }
+    text.push_str(
+        "\n(c) crushing: |mean − mean of the strict reference| over the seeds, of the compression index, the yield stress (MPa) and the percent passing at the sieve where the final gradings differ most (percentage points); rows marked \"vs dem\" compare rapier-hertz with dem under the same protocol and seeds. Scatter: the reference's seed-to-seed standard deviation. Noise: two standard errors of the difference of the means; an error below it is reported as below scatter. Wall time: median of one run.\n\n| measure | variant | setting | error | scatter | noise | verdict | wall time (s) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for p in points.iter().filter(|p| p.spread.is_some()) {
+        let (scatter, noise) = p.spread.unwrap_or((f64::NAN, f64::NAN));
+        writeln!(
+            text,
+            "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} |",
+            p.case,
+            p.variant,
+            p.setting,
+            p.error,
+            scatter,
+            noise,
+            p.verdict(),
+            p.wall_s
+        )?;
+    }
     let path = dir.join("accuracy.md");
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// `accuracy.svg` (cases a and b) and `accuracy_crushing.svg` (case c): error against
+/// wall time, one series per case and variant.
 #[cfg(feature = "plot")]
 fn write_plot(dir: &std::path::Path, points: &[Point]) -> Result<()> {
+    let (stochastic, exact): (Vec<&Point>, Vec<&Point>) =
+        points.iter().partition(|p| p.spread.is_some());
+    error_plot(&exact, "Error against wall time", &dir.join("accuracy.svg"))?;
+    if !stochastic.is_empty() {
+        error_plot(
+            &stochastic,
+            "Crushing oedometer: error of the seed means against the strict reference",
+            &dir.join("accuracy_crushing.svg"),
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(feature = "plot")]
+fn error_plot(points: &[&Point], title: &str, path: &std::path::Path) -> Result<()> {
     use rapier_crush::io::{Plot, Series};
     let mut series: Vec<Series> = Vec::new();
-    for p in points {
+    for p in points.iter().filter(|p| p.error.is_finite()) {
         let label = format!("{}: {}", p.case, p.variant);
         // Errors of exactly zero cannot sit on a log axis.
         let point = (p.wall_s, p.error.max(1e-16));
@@ -299,13 +367,13 @@ fn write_plot(dir: &std::path::Path, points: &[Point]) -> Result<()> {
         }
     }
     Plot {
-        title: "Error against wall time".into(),
+        title: title.into(),
         x_label: "wall time (s)".into(),
         y_label: "error".into(),
         x_log: true,
         y_log: true,
         series,
     }
-    .write(&dir.join("accuracy.svg"))?;
+    .write(path)?;
     Ok(())
 }
