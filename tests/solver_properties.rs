@@ -148,7 +148,15 @@ fn thread_count_does_not_change_a_single_bit() {
             .build()
             .unwrap()
             .install(|| {
-                let mut dem = cloud(7, 3000);
+                // Converge until there are enough pairs for the parallel pair kernel
+                // and load gather (16,384), then some more.
+                let mut dem = cloud(7, 6000);
+                let mut steps = 0;
+                while dem.candidate_pairs() < 16_384 && steps < 50_000 {
+                    dem.step();
+                    steps += 1;
+                }
+                assert!(dem.candidate_pairs() >= 16_384, "{}", dem.candidate_pairs());
                 for _ in 0..300 {
                     dem.step();
                 }
