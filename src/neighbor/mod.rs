@@ -3,12 +3,10 @@
 //! candidate lists are rebuilt with them.
 
 pub mod hgrid;
-mod incidence;
 mod verlet;
 mod wall_list;
 
 pub use hgrid::SearchStats;
-pub use incidence::PairIncidence;
 pub use verlet::PairList;
 pub use wall_list::WallList;
 

@@ -12,7 +12,7 @@ use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairIncidence, PairList, SearchStats, WallList};
+use crate::neighbor::{PairList, SearchStats, WallList};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
@@ -86,9 +86,6 @@ pub struct DemSolver {
     time: f64,
     steps: u64,
     list: PairList,
-    /// Each particle's pairs, for the parallel gather; rebuilt on demand, so not saved.
-    #[serde(skip)]
-    incidence: PairIncidence,
     pair_state: Vec<PairState>,
     walls_near: WallList,
     wall_state: Vec<WallState>,
@@ -118,7 +115,6 @@ impl DemSolver {
             time: 0.0,
             steps: 0,
             list: PairList::default(),
-            incidence: PairIncidence::default(),
             pair_state: Vec::new(),
             walls_near: WallList::default(),
             wall_state: Vec::new(),
@@ -513,7 +509,6 @@ impl DemSolver {
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .rebuild(&p.position, &p.radius, &p.id, &skin, with_history);
-        self.incidence.clear();
         self.pair_state.clear();
         self.pair_state
             .resize(self.list.len(), PairState::default());
@@ -578,7 +573,7 @@ impl DemSolver {
         self.compute_wall_forces();
         if parallel_pool() && self.list.len() >= PARALLEL_MIN_PAIRS {
             self.compute_pair_forces();
-            self.gather_loads();
+            self.scatter_loads();
         } else {
             self.compute_and_scatter();
         }
@@ -628,39 +623,19 @@ impl DemSolver {
         }
     }
 
-    /// Gathers the stored pair forces into each particle's load, particles in parallel
-    /// chunks, each particle's pairs in pair order: the same additions in the same
-    /// order as the fused single-threaded path, so both give identical bits. Then the
-    /// wall forces, serially (only boundary particles have them).
-    fn gather_loads(&mut self) {
-        let n = self.particles.len();
-        if !self.incidence.matches(n, self.list.len()) {
-            self.incidence.rebuild(&self.list.pairs, n);
-        }
+    /// Adds the stored pair and wall forces to the particles, in pair order: the same
+    /// additions in the same order as the fused single-threaded path, so both give
+    /// identical bits. A sequential pass over the states, cheap next to the kernels.
+    fn scatter_loads(&mut self) {
         let p = &self.particles;
-        let (states, incidence, g) = (&self.pair_state, &self.incidence, self.config.gravity);
-        self.load.resize(n, Load::default());
-        zip_chunks(
-            &mut self.load,
-            &mut [] as &mut [()],
-            PARTICLE_CHUNK,
-            0,
-            |first, loads, _| {
-                for (k, load) in loads.iter_mut().enumerate() {
-                    let i = first + k;
-                    *load = Load {
-                        force: g * p.mass[i],
-                        torque: Vector::zeros(),
-                    };
-                    for (pair, is_first) in incidence.of(i) {
-                        let state = &states[pair];
-                        if state.overlap > 0.0 {
-                            load.add_pair(state, p.radius[i], is_first);
-                        }
-                    }
-                }
-            },
-        );
+        gravity_loads(&mut self.load, &p.mass, self.config.gravity);
+        for (&pair, state) in self.list.pairs.iter().zip(&self.pair_state) {
+            if state.overlap > 0.0 {
+                let [i, j] = pair.map(|x| x as usize);
+                self.load[i].add_pair(state, p.radius[i], true);
+                self.load[j].add_pair(state, p.radius[j], false);
+            }
+        }
         self.add_wall_loads();
     }
 
