@@ -31,7 +31,18 @@ fn the_short_accuracy_report_is_written_and_converges() {
         }
         error.insert((f[0].into(), f[1].into(), f[2].into()), err);
     }
-    assert_eq!(crushing, 3, "Cc, yield and grading of the default protocol");
+    // Cc, yield and grading of dem and rapier-hertz against the reference, and of
+    // rapier-hertz against dem.
+    assert_eq!(crushing, 9);
+    // rapier-hertz crushes like dem: every measure within the seeds' scatter.
+    for measure in ["Cc", "yield MPa", "grading %"] {
+        let row = csv
+            .lines()
+            .find(|l| l.starts_with(&format!("crushing {measure} vs dem,rapier-hertz,default,")))
+            .unwrap_or_else(|| panic!("no rapier-hertz vs dem row for {measure}"));
+        let verdict = row.rsplit(',').next().unwrap();
+        assert_eq!(verdict, "below scatter", "{row}");
+    }
     let e = |case: &str, variant: &str, setting: &str| {
         error[&(case.to_string(), variant.to_string(), setting.to_string())]
     };

@@ -71,7 +71,8 @@ struct Outcome {
 }
 
 /// The protocols of the report: the strict reference first, then the default
-/// protocol, then one setting changed at a time (the full report only).
+/// protocol with each solver, then one setting changed at a time (the full report
+/// only).
 fn protocols(short: bool) -> Result<Vec<Protocol>> {
     let s = Scenario::from_json(CRUSHING_OEDOMETER)?;
     let Kind::Oedometer(spec) = &s.kind else {
@@ -112,6 +113,7 @@ fn protocols(short: bool) -> Result<Vec<Protocol>> {
     let mut out = vec![
         strict,
         protocol(Variant::Dem, "default", config, setup.clone()),
+        protocol(Variant::RapierHertz, "default", config, setup.clone()),
     ];
     if short {
         return Ok(out);
@@ -153,7 +155,6 @@ fn protocols(short: bool) -> Result<Vec<Protocol>> {
             config.with_damping(Damping::Local { alpha: 0.3 }),
             setup.clone(),
         ),
-        protocol(Variant::RapierHertz, "default", config, setup.clone()),
     ]);
     Ok(out)
 }

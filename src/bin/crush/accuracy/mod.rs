@@ -42,7 +42,7 @@ pub struct AccuracyArgs {
     /// A short version (fewer settings), as run by the test suite.
     #[arg(long)]
     pub short: bool,
-    /// Seeds per protocol of the crushing case (c) (default 6, or 2 with `--short`).
+    /// Seeds per protocol of the crushing case (c) (default 6, or 3 with `--short`).
     #[arg(long)]
     pub seeds: Option<u64>,
 }
@@ -78,7 +78,7 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut points = impacts(args.short)?;
     points.extend(oedometer(args.short)?);
-    let seeds = args.seeds.unwrap_or(if args.short { 2 } else { 6 });
+    let seeds = args.seeds.unwrap_or(if args.short { 3 } else { 6 });
     points.extend(crushing::crushing(args.short, seeds, &args.out)?);
     write_csv(&args.out, &points)?;
     write_markdown(&args.out, &points)?;
