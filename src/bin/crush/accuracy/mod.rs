@@ -45,6 +45,10 @@ pub struct AccuracyArgs {
     /// Seeds per protocol of the crushing case (c) (default 6, or 3 with `--short`).
     #[arg(long)]
     pub seeds: Option<u64>,
+    /// Run nothing: rewrite `accuracy.md` and the plots from the `accuracy.csv` in the
+    /// output directory.
+    #[arg(long)]
+    pub replot: bool,
 }
 
 /// One measured setting.
@@ -72,15 +76,20 @@ impl Point {
     }
 }
 
-/// Runs the report and writes its three files.
+/// Runs the report (or, with `--replot`, reads it back) and writes its files.
 pub fn run(args: &AccuracyArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut points = impacts(args.short)?;
-    points.extend(oedometer(args.short)?);
-    let seeds = args.seeds.unwrap_or(if args.short { 3 } else { 6 });
-    points.extend(crushing::crushing(args.short, seeds, &args.out)?);
-    write_csv(&args.out, &points)?;
+    let points = if args.replot {
+        read_csv(&args.out.join("accuracy.csv"))?
+    } else {
+        let mut points = impacts(args.short)?;
+        points.extend(oedometer(args.short)?);
+        let seeds = args.seeds.unwrap_or(if args.short { 3 } else { 6 });
+        points.extend(crushing::crushing(args.short, seeds, &args.out)?);
+        write_csv(&args.out, &points)?;
+        points
+    };
     write_markdown(&args.out, &points)?;
     #[cfg(feature = "plot")]
     write_plot(&args.out, &points)?;
@@ -211,14 +220,14 @@ fn oedometer(short: bool) -> Result<Vec<Point>> {
     if !short {
         for target in [4e-7, 8e-7] {
             settings.push((
-                "dem, density scaling",
-                format!("target dt {target:e} s"),
+                "dem",
+                format!("density scaling to {target:e} s"),
                 base.with_density_scaling(target),
             ));
         }
         settings.push((
-            "dem, local damping 0.3",
-            "safety 0.2".into(),
+            "dem",
+            "local damping 0.3".into(),
             base.with_damping(Damping::Local { alpha: 0.3 }),
         ));
     }
@@ -282,6 +291,9 @@ fn load(packing: &DemSolver, config: DemConfig, area: f64, targets: &[f64]) -> R
 fn write_csv(dir: &std::path::Path, points: &[Point]) -> Result<()> {
     let mut text = String::from("case,variant,setting,error,wall_s,scatter,noise,verdict\n");
     for p in points {
+        for label in [&p.case, &p.variant, &p.setting] {
+            anyhow::ensure!(!label.contains(','), "a report label has a comma: {label:?}");
+        }
         let (scatter, noise) = p.spread.map_or((String::new(), String::new()), |(s, n)| {
             (format!("{s:e}"), format!("{n:e}"))
         });
@@ -298,6 +310,41 @@ fn write_csv(dir: &std::path::Path, points: &[Point]) -> Result<()> {
     }
     let path = dir.join("accuracy.csv");
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The points of an `accuracy.csv` written by [`write_csv`].
+fn read_csv(path: &std::path::Path) -> Result<Vec<Point>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let number = |s: &str, line: usize| -> Result<f64> {
+        s.parse()
+            .with_context(|| format!("{}: line {line}: {s:?} is not a number", path.display()))
+    };
+    let mut points = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let [case, variant, setting, error, wall_s, scatter, noise, _verdict] = f[..] else {
+            anyhow::bail!(
+                "{}: line {} has {} fields, not 8",
+                path.display(),
+                k + 1,
+                f.len()
+            );
+        };
+        let spread = match (scatter, noise) {
+            ("", "") => None,
+            _ => Some((number(scatter, k + 1)?, number(noise, k + 1)?)),
+        };
+        points.push(Point {
+            case: case.into(),
+            variant: variant.into(),
+            setting: setting.into(),
+            error: number(error, k + 1)?,
+            wall_s: number(wall_s, k + 1)?,
+            spread,
+        });
+    }
+    Ok(points)
 }
 
 fn write_markdown(dir: &std::path::Path, points: &[Point]) -> Result<()> {
@@ -333,47 +380,85 @@ fn write_markdown(dir: &std::path::Path, points: &[Point]) -> Result<()> {
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// `accuracy.svg` (cases a and b) and `accuracy_crushing.svg` (case c): error against
-/// wall time, one series per case and variant.
+/// `accuracy.svg` (cases a and b): error against wall time, one line per case and
+/// variant; `accuracy_crushing.svg` (case c): error over noise against wall time, one
+/// line per measure through the protocols in order of cost — below 1 an error cannot be
+/// told from the seeds' scatter.
 #[cfg(feature = "plot")]
 fn write_plot(dir: &std::path::Path, points: &[Point]) -> Result<()> {
+    use rapier_crush::io::{Plot, Series};
     let (stochastic, exact): (Vec<&Point>, Vec<&Point>) =
         points.iter().partition(|p| p.spread.is_some());
-    error_plot(&exact, "Error against wall time", &dir.join("accuracy.svg"))?;
-    if !stochastic.is_empty() {
-        error_plot(
-            &stochastic,
-            "Crushing oedometer: error of the seed means against the strict reference",
-            &dir.join("accuracy_crushing.svg"),
-        )?;
-    }
-    Ok(())
-}
-
-#[cfg(feature = "plot")]
-fn error_plot(points: &[&Point], title: &str, path: &std::path::Path) -> Result<()> {
-    use rapier_crush::io::{Plot, Series};
-    let mut series: Vec<Series> = Vec::new();
-    for p in points.iter().filter(|p| p.error.is_finite()) {
-        let label = format!("{}: {}", p.case, p.variant);
-        // Errors of exactly zero cannot sit on a log axis.
-        let point = (p.wall_s, p.error.max(1e-16));
-        match series.iter_mut().find(|s| s.label == label) {
-            Some(s) => s.points.push(point),
-            None => series.push(Series {
-                label,
-                points: vec![point],
-            }),
-        }
-    }
+    // Errors of exactly zero cannot sit on a log axis.
+    let series = grouped(
+        &exact,
+        |p| Some((p.wall_s, p.error.max(1e-16))),
+        |p| format!("{}: {}", p.case, p.variant),
+    );
     Plot {
-        title: title.into(),
+        title: "Error against wall time".into(),
         x_label: "wall time (s)".into(),
         y_label: "error".into(),
         x_log: true,
         y_log: true,
         series,
     }
-    .write(path)?;
+    .write(&dir.join("accuracy.svg"))?;
+    if stochastic.is_empty() {
+        return Ok(());
+    }
+    let mut series = grouped(
+        &stochastic,
+        |p| {
+            let (_, noise) = p.spread?;
+            let ratio = p.error / noise;
+            ratio.is_finite().then_some((p.wall_s, ratio))
+        },
+        |p| p.case.trim_start_matches("crushing ").to_string(),
+    );
+    let (lo, hi) = stochastic
+        .iter()
+        .map(|p| p.wall_s)
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| {
+            (lo.min(t), hi.max(t))
+        });
+    series.push(Series {
+        label: "noise (2 standard errors)".into(),
+        points: vec![(lo, 1.0), (hi, 1.0)],
+    });
+    Plot {
+        title: "Crushing oedometer: error of the seed means against the reference".into(),
+        x_label: "median wall time of one run (s)".into(),
+        y_label: "error / noise".into(),
+        x_log: true,
+        y_log: false,
+        series,
+    }
+    .write(&dir.join("accuracy_crushing.svg"))?;
     Ok(())
+}
+
+/// One series per label, its points in order of x.
+#[cfg(feature = "plot")]
+fn grouped(
+    points: &[&Point],
+    xy: impl Fn(&Point) -> Option<(f64, f64)>,
+    label: impl Fn(&Point) -> String,
+) -> Vec<rapier_crush::io::Series> {
+    let mut series: Vec<rapier_crush::io::Series> = Vec::new();
+    for p in points {
+        let Some(point) = xy(p) else { continue };
+        let label = label(p);
+        match series.iter_mut().find(|s| s.label == label) {
+            Some(s) => s.points.push(point),
+            None => series.push(rapier_crush::io::Series {
+                label,
+                points: vec![point],
+            }),
+        }
+    }
+    for s in &mut series {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    series
 }
