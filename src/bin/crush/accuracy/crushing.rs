@@ -67,6 +67,7 @@ struct Outcome {
     yield_stress: Option<f64>,
     /// Percent passing (by mass) at the last level, on the scenario's sieves.
     grading: Vec<f64>,
+    /// Wall time of the run, preparation included (s).
     wall_s: f64,
 }
 
