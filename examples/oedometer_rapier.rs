@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rapier3d_f64::prelude::*;
 use rapier_crush::analysis::voids_ratio;
 use rapier_crush::rapier::{CrushableGrains, GrainsConfig};
-use rapier_crush::scenario::{Kind, Scenario};
+use rapier_crush::scenario::Scenario;
 use rapier_crush::scene::{prepare_oedometer, PlatenServo};
 use rapier_crush::{BreakageConfig, Sphere};
 
@@ -32,10 +32,7 @@ const SCENARIO: &str = r#"{
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scenario = Scenario::from_json(SCENARIO)?;
-    let Kind::Oedometer(spec) = &scenario.kind else {
-        return Err("not an oedometer scenario".into());
-    };
-    let setup = spec.setup(&scenario.common)?;
+    let setup = scenario.oedometer_setup()?;
     let config = scenario.common.dem_config();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.common.seed);
     let prepared = prepare_oedometer(&setup, config, 0.0, 1e4, &mut rng)?;

@@ -1,7 +1,7 @@
 //! A small crushing oedometer run end to end: the contract's files, conservation of
 //! mass, and a compression line that falls as grains break.
 
-use rapier_crush::scenario::{Kind, Scenario};
+use rapier_crush::scenario::Scenario;
 use rapier_crush::scene::run_oedometer;
 
 const SMALL: &str = r#"{
@@ -21,10 +21,7 @@ const SMALL: &str = r#"{
 #[test]
 fn a_small_crushing_run_writes_the_contract_files() {
     let s = Scenario::from_json(SMALL).unwrap();
-    let Kind::Oedometer(spec) = &s.kind else {
-        panic!("not an oedometer")
-    };
-    let setup = spec.setup(&s.common).unwrap();
+    let setup = s.oedometer_setup().unwrap();
     let dir = std::env::temp_dir().join(format!("crush-oedometer-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let summary = run_oedometer(
@@ -93,10 +90,7 @@ fn physics_of(
 fn a_resumed_run_gives_the_results_of_an_uninterrupted_one() {
     use rapier_crush::scene::OedometerRun;
     let s = Scenario::from_json(SMALL).unwrap();
-    let Kind::Oedometer(spec) = &s.kind else {
-        panic!("not an oedometer")
-    };
-    let setup = spec.setup(&s.common).unwrap();
+    let setup = s.oedometer_setup().unwrap();
     let base = std::env::temp_dir().join(format!("crush-resume-{}", std::process::id()));
     let (whole, split) = (base.join("whole"), base.join("split"));
     std::fs::create_dir_all(&whole).unwrap();

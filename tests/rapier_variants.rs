@@ -560,7 +560,7 @@ fn load(cell: &mut dyn Cell, area: f64, solid: f64, targets: &[f64]) -> Vec<f64>
 #[test]
 fn an_elastic_oedometer_agrees_between_dem_and_rapier_hertz() {
     use rand::SeedableRng;
-    use rapier_crush::scenario::{Kind, Scenario};
+    use rapier_crush::scenario::Scenario;
     let text = r#"{
       "kind": "oedometer", "seed": 3,
       "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
@@ -573,10 +573,7 @@ fn an_elastic_oedometer_agrees_between_dem_and_rapier_hertz() {
       "loading": { "increment": 0.25e6, "max_stress": 1.0e6, "max_platen_speed": 0.1, "unload": false }
     }"#;
     let s = Scenario::from_json(text).unwrap();
-    let Kind::Oedometer(spec) = &s.kind else {
-        panic!("not an oedometer")
-    };
-    let setup = spec.setup(&s.common).unwrap();
+    let setup = s.oedometer_setup().unwrap();
     let config = s.common.dem_config();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let prepared =
@@ -728,7 +725,7 @@ fn single_particle_tests_agree_between_dem_and_rapier_hertz() {
 /// files.
 #[test]
 fn the_oedometer_scene_runs_through_rapier_hertz() {
-    use rapier_crush::scenario::{Kind, Scenario};
+    use rapier_crush::scenario::Scenario;
     let text = r#"{
       "kind": "oedometer", "seed": 3, "solver": "rapier-hertz",
       "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
@@ -744,10 +741,7 @@ fn the_oedometer_scene_runs_through_rapier_hertz() {
     let err = Scenario::from_json(&native).expect_err("rapier-native has no oedometer cell");
     assert_eq!(err.field(), "solver", "{err}");
     let s = Scenario::from_json(text).unwrap();
-    let Kind::Oedometer(spec) = &s.kind else {
-        panic!("not an oedometer")
-    };
-    let setup = spec.setup(&s.common).unwrap();
+    let setup = s.oedometer_setup().unwrap();
     let c = &s.common;
     let base = std::env::temp_dir().join(format!("crush-oedo-rapier-{}", std::process::id()));
     let (a, b) = (base.join("dem"), base.join("rapier"));

@@ -37,6 +37,15 @@ fn the_good_scenario_is_accepted() {
 }
 
 #[test]
+fn asking_an_impact_for_its_oedometer_names_the_kind() {
+    let s = Scenario::from_json(GOOD).unwrap();
+    assert_eq!(s.kind.name(), "impact");
+    let e = s.oedometer_setup().expect_err("an impact has no oedometer");
+    assert_eq!(e.field(), "kind", "{e}");
+    assert!(e.to_string().contains("\"impact\" is not an oedometer"), "{e}");
+}
+
+#[test]
 fn unknown_fields_are_named() {
     let (field, msg) = error_of(&with("\"duration\"", "\"durration\": 1, \"duration\""));
     assert_eq!(field, "durration", "{msg}");

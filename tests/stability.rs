@@ -248,7 +248,7 @@ fn a_step_past_the_fragments_limit_is_lowered_and_reported() {
 #[test]
 fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
     use rand::SeedableRng;
-    use rapier_crush::scenario::{Kind, Scenario};
+    use rapier_crush::scenario::Scenario;
     let text = r#"{
       "kind": "oedometer", "seed": 5,
       "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
@@ -261,10 +261,7 @@ fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
       "loading": { "increment": 25.0e6, "max_stress": 150.0e6, "max_platen_speed": 0.1, "unload": false }
     }"#;
     let s = Scenario::from_json(text).unwrap();
-    let Kind::Oedometer(spec) = &s.kind else {
-        panic!("not an oedometer")
-    };
-    let setup = spec.setup(&s.common).unwrap();
+    let setup = s.oedometer_setup().unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let prepared =
         rapier_crush::scene::prepare_oedometer(&setup, s.common.dem_config(), 0.0, 1e5, &mut rng)

@@ -38,6 +38,17 @@ pub enum Kind {
 /// The `kind` names, as written in scenario files.
 pub const KINDS: [&str; 3] = ["impact", "single_particle", "oedometer"];
 
+impl Kind {
+    /// The `kind` name, as written in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Kind::Impact(_) => KINDS[0],
+            Kind::SingleParticle(_) => KINDS[1],
+            Kind::Oedometer(_) => KINDS[2],
+        }
+    }
+}
+
 /// A parsed scenario: the shared fields and the kind-specific ones.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -141,6 +152,17 @@ impl Scenario {
             Kind::Impact(spec) => spec.setup(&self.common).map(|_| ()),
             Kind::SingleParticle(spec) => spec.setup(&self.common).map(|_| ()),
             Kind::Oedometer(spec) => spec.setup(&self.common).map(|_| ()),
+        }
+    }
+
+    /// The resolved oedometer of an `oedometer` scenario, or an error naming `kind`.
+    pub fn oedometer_setup(&self) -> Result<OedometerSetup, ScenarioError> {
+        match &self.kind {
+            Kind::Oedometer(spec) => spec.setup(&self.common),
+            _ => Err(ScenarioError::invalid(
+                "kind",
+                format!("\"{}\" is not an oedometer scenario", self.kind.name()),
+            )),
         }
     }
 

@@ -77,7 +77,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Validate { file } => {
             let s = Scenario::from_file(&file)?;
-            println!("{}: valid {} scenario", file.display(), kind_name(&s.kind));
+            println!("{}: valid {} scenario", file.display(), s.kind.name());
             Ok(())
         }
         Command::Run {
@@ -199,14 +199,6 @@ fn report_oedometer(summary: &OedometerSummary) {
         summary.mass_error,
         summary.wall_time[0] + summary.wall_time[1]
     );
-}
-
-fn kind_name(k: &Kind) -> &'static str {
-    match k {
-        Kind::Impact(_) => "impact",
-        Kind::SingleParticle(_) => "single_particle",
-        Kind::Oedometer(_) => "oedometer",
-    }
 }
 
 fn set_threads(threads: Option<usize>) -> Result<()> {

@@ -6,7 +6,7 @@
 
 use super::Point;
 use anyhow::{Context, Result};
-use rapier_crush::scenario::{Kind, OedometerSetup, Scenario};
+use rapier_crush::scenario::{OedometerSetup, Scenario};
 use rapier_crush::scene::{run_oedometer_rapier, OedometerRun};
 use rapier_crush::{Damping, DemConfig};
 use std::path::Path;
@@ -76,10 +76,7 @@ struct Outcome {
 /// only).
 fn protocols(short: bool) -> Result<Vec<Protocol>> {
     let s = Scenario::from_json(CRUSHING_OEDOMETER)?;
-    let Kind::Oedometer(spec) = &s.kind else {
-        anyhow::bail!("the built-in crushing oedometer is not an oedometer scenario");
-    };
-    let mut setup = spec.setup(&s.common)?;
+    let mut setup = s.oedometer_setup()?;
     if short {
         // Two thirds of the grains: about a quarter of the fragments, for CI.
         setup.sample.count = 100;

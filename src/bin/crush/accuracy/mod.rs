@@ -19,7 +19,7 @@ use rand::SeedableRng;
 use rapier_crush::contact_law::hertz::HertzImpact;
 use rapier_crush::material::EffectiveModuli;
 use rapier_crush::rapier::ContactMode;
-use rapier_crush::scenario::{ImpactSetup, Kind, Scenario};
+use rapier_crush::scenario::{ImpactSetup, Scenario};
 use rapier_crush::scene::{
     platen_height, prepare_oedometer, run_impact, run_impact_rapier, PlatenServo,
 };
@@ -190,10 +190,7 @@ const ELASTIC_OEDOMETER: &str = r#"{
 
 fn oedometer(short: bool) -> Result<Vec<Point>> {
     let s = Scenario::from_json(ELASTIC_OEDOMETER)?;
-    let Kind::Oedometer(spec) = &s.kind else {
-        anyhow::bail!("the built-in elastic oedometer is not an oedometer scenario");
-    };
-    let setup = spec.setup(&s.common)?;
+    let setup = s.oedometer_setup()?;
     let base = s.common.dem_config();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let prepared = prepare_oedometer(&setup, base, 0.0, 2.5e3, &mut rng)?;
@@ -292,7 +289,10 @@ fn write_csv(dir: &std::path::Path, points: &[Point]) -> Result<()> {
     let mut text = String::from("case,variant,setting,error,wall_s,scatter,noise,verdict\n");
     for p in points {
         for label in [&p.case, &p.variant, &p.setting] {
-            anyhow::ensure!(!label.contains(','), "a report label has a comma: {label:?}");
+            anyhow::ensure!(
+                !label.contains(','),
+                "a report label has a comma: {label:?}"
+            );
         }
         let (scatter, noise) = p.spread.map_or((String::new(), String::new()), |(s, n)| {
             (format!("{s:e}"), format!("{n:e}"))
