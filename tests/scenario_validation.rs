@@ -42,7 +42,10 @@ fn asking_an_impact_for_its_oedometer_names_the_kind() {
     assert_eq!(s.kind.name(), "impact");
     let e = s.oedometer_setup().expect_err("an impact has no oedometer");
     assert_eq!(e.field(), "kind", "{e}");
-    assert!(e.to_string().contains("\"impact\" is not an oedometer"), "{e}");
+    assert!(
+        e.to_string().contains("\"impact\" is not an oedometer"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -257,9 +257,7 @@ fn compare_gradings(runs: &[Outcome], reference: &[Outcome]) -> Option<Compariso
 
 /// Median wall time (s) of an ensemble's runs.
 fn median_wall(runs: &[Outcome]) -> f64 {
-    let mut t: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
+    super::median(runs.iter().map(|r| r.wall_s).collect())
 }
 
 /// The points of one ensemble against another: one per measure.

@@ -106,9 +106,14 @@ fn timed<T>(repeats: usize, mut f: impl FnMut() -> Result<T>) -> Result<(T, f64)
         last = Some(f()?);
         times.push(start.elapsed().as_secs_f64());
     }
-    times.sort_by(f64::total_cmp);
     let value = last.context("no repetition ran")?;
-    Ok((value, times[times.len() / 2]))
+    Ok((value, median(times)))
+}
+
+/// The median of at least one value (the upper one of an even count).
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
 }
 
 fn impacts(short: bool) -> Result<Vec<Point>> {
