@@ -235,3 +235,61 @@ fn hierarchical_grid_stays_efficient_at_1000_to_1() {
         single.tested
     );
 }
+
+/// Every overlapping pair, by brute force over all pairs of current positions.
+fn overlapping_pairs(dem: &DemSolver) -> Vec<(usize, usize)> {
+    let p = dem.particles();
+    let mut v = Vec::new();
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            if (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j] {
+                v.push((i, j));
+            }
+        }
+    }
+    v
+}
+
+fn listed_contacts(dem: &DemSolver) -> Vec<(usize, usize)> {
+    let mut v = Vec::new();
+    rapier_crush::ContactSource::for_each_contact(dem, &mut |c| {
+        if let rapier_crush::Partner::Particle(j) = c.partner {
+            v.push((c.particle.min(j), c.particle.max(j)));
+        }
+    });
+    v.sort_unstable();
+    v
+}
+
+#[test]
+fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
+    // A converging cloud with one particle in twenty shot through it at 30 m/s, forty
+    // times the others' speed: the speed-dependent skins must still catch every
+    // contact, at every step, and need fewer rebuilds than skins without the speed term.
+    let run = |skin_steps: f64| {
+        let mut dem = cloud(13, 400);
+        dem.set_config(dem.config().with_skin_steps(skin_steps));
+        for i in (0..400).step_by(20) {
+            let v = Vector::new(30.0, -20.0, 10.0) * if i % 40 == 0 { 1.0 } else { -1.0 };
+            dem.set_velocity(i, v);
+        }
+        let mut contacts = 0;
+        for step in 0..2000 {
+            dem.step();
+            let expected = overlapping_pairs(&dem);
+            assert_eq!(listed_contacts(&dem), expected, "step {step}");
+            contacts += expected.len();
+        }
+        assert!(contacts > 20_000, "the cloud must collide ({contacts})");
+        eprintln!(
+            "skin_steps {skin_steps}: {contacts} contacts, {} builds",
+            dem.neighbor_stats().1
+        );
+        dem.neighbor_stats().1
+    };
+    let (adaptive, fixed) = (run(50.0), run(0.0));
+    assert!(
+        2 * adaptive < fixed,
+        "{adaptive} builds with speed-dependent skins, {fixed} without"
+    );
+}

@@ -293,6 +293,7 @@ impl OedometerRun {
                 self.area,
                 target,
                 (loading.stress_tolerance, loading.max_passes),
+                u64::MAX,
             )?;
             let wall = wall_before + clock.elapsed().as_secs_f64();
             let stage = record_stage(
@@ -329,6 +330,30 @@ impl OedometerRun {
             crate::io::write_cbor(&dir.join(CHECKPOINT_FILE), &*self)?;
         }
         Ok(&self.summary)
+    }
+
+    /// Loads the next level for at most `steps` steps (fewer if it settles), recording
+    /// nothing and writing no file: the run is left part-way through the level. For
+    /// measuring how fast a run goes at the stage its checkpoint holds (`crush bench
+    /// --checkpoint`). Returns the number of steps taken and of breakage passes.
+    pub fn advance(&mut self, steps: u64) -> Result<(u64, u32), SceneError> {
+        let loading = self.setup.loading;
+        let all = targets(loading.increment, loading.max_stress, loading.unload);
+        let Some(&target) = all.get(self.summary.stages.len()) else {
+            return Ok((0, 0));
+        };
+        let first = self.dem.steps();
+        let held = hold_level(
+            &mut self.dem,
+            &mut self.layer,
+            &mut self.servo,
+            self.platen,
+            self.area,
+            target,
+            (loading.stress_tolerance, loading.max_passes),
+            steps,
+        )?;
+        Ok((self.dem.steps() - first, held.passes))
     }
 
     /// Recreates the two tables with the rows of the levels recorded so far.
@@ -435,7 +460,9 @@ pub(super) struct Held {
 }
 
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
-/// while the stress is within tolerance and the platen is at rest.
+/// while the stress is within tolerance and the platen is at rest, or until `budget`
+/// steps have been taken (then the level is not converged).
+#[allow(clippy::too_many_arguments)]
 fn hold_level(
     dem: &mut DemSolver,
     layer: &mut CrushingLayer,
@@ -444,8 +471,10 @@ fn hold_level(
     area: f64,
     target: f64,
     (tolerance, max_passes): (f64, u32),
+    budget: u64,
 ) -> Result<Held, SceneError> {
     let mut passes = 0;
+    let first_step = dem.steps();
     let mut deepest = 0.0_f64;
     let reductions_before = dem.time_step_reductions();
     let stable = |dem: &mut DemSolver| -> Result<(), SceneError> {
@@ -464,6 +493,14 @@ fn hold_level(
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
             dem.check_contained().map_err(SceneError::Unstable)?;
+        }
+        if dem.steps() - first_step >= budget {
+            return Ok(Held {
+                converged: false,
+                passes,
+                deepest_wall_overlap: deepest,
+                time_step_reductions: dem.time_step_reductions() - reductions_before,
+            });
         }
         if !layer.is_due(dem.time()) {
             continue;

@@ -31,6 +31,13 @@ pub struct DemConfig {
     pub density_scaling: Option<f64>,
     /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
     pub skin_fraction: f64,
+    /// Steps a moving particle's skin should last at its speed when the lists are
+    /// built: s_i = max(base, |v_i| dt × `skin_steps`), at most ten times the base skin.
+    /// Fast particles (fresh fragments) then no longer force a rebuild of the whole list
+    /// every few steps, while the slow majority keeps the thin base skin. 0 turns it
+    /// off. Default 50.
+    #[serde(default = "default_skin_steps")]
+    pub skin_steps: f64,
     /// Fragment release time (s): the force between two fragments of the same parent
     /// ramps from 0 to its full value over this time after the breakage, which spreads
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
@@ -57,11 +64,16 @@ impl Default for DemConfig {
             time_step: TimeStep::default(),
             density_scaling: None,
             skin_fraction: 0.1,
+            skin_steps: default_skin_steps(),
             fragment_release_time: 0.0,
             energy_capped_release: false,
             spatial_sort: true,
         }
     }
+}
+
+fn default_skin_steps() -> f64 {
+    50.0
 }
 
 impl DemConfig {
@@ -108,6 +120,11 @@ impl DemConfig {
     /// Sets the Verlet skin fraction.
     pub fn with_skin_fraction(mut self, f: f64) -> Self {
         self.skin_fraction = f;
+        self
+    }
+    /// Sets how many steps a moving particle's skin should last (0: no speed term).
+    pub fn with_skin_steps(mut self, steps: f64) -> Self {
+        self.skin_steps = steps;
         self
     }
 }

@@ -24,6 +24,9 @@ const PAIR_CHUNK: usize = 512;
 const PARALLEL_MIN_PAIRS: usize = 16_384;
 /// Particles per parallel work item.
 const PARTICLE_CHUNK: usize = 1024;
+/// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
+/// in flight would list more candidates than the rebuilds it saves.
+const MAX_SKIN_GROWTH: f64 = 10.0;
 
 /// The result of the last force evaluation for one candidate pair.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
@@ -500,11 +503,18 @@ impl DemSolver {
         let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
         // Large particles get a skin tied to the smallest one: small particles trigger
         // rebuilds anyway, and a wide skin round a large sphere would list a crowd of
-        // small neighbours that it never touches.
+        // small neighbours that it never touches. A fast particle's skin grows with its
+        // speed, so that the one fresh fragment in flight does not force a rebuild of
+        // every list every few steps.
+        let reach = self.config.skin_steps * self.dt;
         let skin: Vec<f64> = p
             .radius
             .iter()
-            .map(|&r| self.config.skin_fraction * r.min(2.0 * r_min))
+            .zip(&p.velocity)
+            .map(|(&r, v)| {
+                let base = self.config.skin_fraction * r.min(2.0 * r_min);
+                (v.norm() * reach).max(base).min(MAX_SKIN_GROWTH * base)
+            })
             .collect();
         let with_history = self.config.particle_friction > 0.0;
         self.list

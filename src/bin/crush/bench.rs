@@ -10,7 +10,10 @@
 //!   and a servo platen, as in `in.bench20k`;
 //! * `variants2k`, `variants20k`: 2,000 or 20,000 grains settled in a box under gravity,
 //!   then the same state stepped by `dem`, `rapier-hertz` and `rapier-native` (one
-//!   thread each: rapier is built without its `parallel` feature).
+//!   thread each: rapier is built without its `parallel` feature);
+//! * `checkpoint` (with `--checkpoint DIR`): the next level of an oedometer run resumed
+//!   from its checkpoint, breakage passes included, for `--steps` steps — how fast a run
+//!   goes at the stage it has reached (late levels: many fragments, wide size ratios).
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -38,6 +41,9 @@ pub struct BenchArgs {
     /// Steps of the timed window in the 20k cases.
     #[arg(long, default_value_t = 10_000)]
     pub steps: u64,
+    /// An oedometer run directory whose checkpoint the `checkpoint` case resumes.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
     /// Write the figures as JSON here as well.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -129,6 +135,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         if wants(name) {
             eprintln!("{name}: settling {n} grains in a box (untimed)…");
             for f in in_pool(1, || variants(n, dem_steps, rapier_steps))? {
+                print_figure(&f);
+                figures.push(f);
+            }
+        }
+    }
+    if let Some(dir) = &args.checkpoint {
+        if wants("checkpoint") {
+            for &t in &thread_counts {
+                let f = in_pool(t, || checkpoint_window(dir, args.steps, t))?;
                 print_figure(&f);
                 figures.push(f);
             }
@@ -646,6 +661,35 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
             Ok(())
         },
     )
+}
+
+/// `checkpoint`: the run in `dir` resumed and loaded on for `steps` steps (from the
+/// same saved state for every thread count).
+fn checkpoint_window(dir: &std::path::Path, steps: u64, threads: usize) -> Result<Figure> {
+    let mut run = rapier_crush::scene::OedometerRun::resume(dir)
+        .with_context(|| format!("resuming {}", dir.display()))?;
+    let (s0, b0) = (run.solver().steps(), run.solver().neighbor_stats().1);
+    let start = Instant::now();
+    let (taken, passes) = run.advance(steps)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let dem = run.solver();
+    eprintln!(
+        "  checkpoint: {taken} steps, {passes} breakage passes, a list build every {:.1} steps",
+        (dem.steps() - s0) as f64 / (dem.neighbor_stats().1 - b0).max(1) as f64
+    );
+    Ok(Figure {
+        case: "ckpt".into(),
+        phase: format!("next level of {}", dir.display()),
+        threads,
+        particles: dem.particles().len(),
+        steps: taken,
+        wall_s,
+        particle_steps_per_s: dem.particles().len() as f64 * taken as f64 / wall_s,
+        dt: dem.dt(),
+        contacts: contacts(dem),
+        candidates: dem.candidate_pairs(),
+        list_builds: dem.neighbor_stats().1 - b0,
+    })
 }
 
 /// `variants2k` / `variants20k`: `n` quartz grains (r = 0.5 mm) settled under gravity in
