@@ -9,29 +9,11 @@
 
 use crate::math::Vector;
 use serde::{Deserialize, Serialize};
+use super::KeyHasher;
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::BuildHasherDefault;
 
-/// A multiplicative hasher for packed cell keys: keys are already well mixed integers,
-/// and SipHash would dominate the build time.
-#[derive(Default)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        }
-    }
-    fn write_u64(&mut self, k: u64) {
-        self.0 = k.wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(29);
-    }
-}
-
-type CellMap = HashMap<u64, (u32, u32), BuildHasherDefault<CellHasher>>;
+type CellMap = HashMap<u64, (u32, u32), BuildHasherDefault<KeyHasher>>;
 
 /// One level: particles sorted by cell, and the range of each occupied cell.
 struct Level {
@@ -119,7 +101,7 @@ pub fn find_pairs(
             let x = position[*i as usize];
             key(cell_of(x.x, c), cell_of(x.y, c), cell_of(x.z, c))
         };
-        level.members.sort_by_key(|i| (k(i), *i));
+        level.members.sort_unstable_by_key(|i| (k(i), *i));
         let mut start = 0;
         while start < level.members.len() {
             let kk = k(&level.members[start]);

@@ -12,7 +12,30 @@ pub use wall_list::WallList;
 
 use crate::math::Vector;
 use std::collections::HashMap;
-use std::hash::Hash;
+use std::hash::{BuildHasherDefault, Hash, Hasher};
+
+/// A multiplicative hasher (as rustc's FxHash) for keys that are already well mixed
+/// integers — packed cell coordinates, pairs of particle ids — where SipHash would
+/// dominate the list build.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0.rotate_left(29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, k: u64) {
+        self.0 = (self.0.rotate_left(26) ^ k).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+    fn write_u32(&mut self, k: u32) {
+        self.write_u64(k as u64);
+    }
+}
 
 /// The tangential history for `new_keys`, taken from the previous list where the same
 /// contact (same key, i.e. the same particle ids) existed, zero elsewhere.
@@ -21,7 +44,7 @@ fn carry_history<K: Hash + Eq + Copy>(
     old: &[Vector],
     new_keys: &[K],
 ) -> Vec<Vector> {
-    let kept: HashMap<K, Vector> = old_keys
+    let kept: HashMap<K, Vector, BuildHasherDefault<KeyHasher>> = old_keys
         .iter()
         .zip(old)
         .filter(|(_, h)| h.norm_squared() > 0.0)

@@ -915,7 +915,7 @@ fn morton_order(p: &ParticleStore) -> Vec<usize> {
         })
         .collect();
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by_key(|&i| key[i]);
+    order.sort_unstable_by_key(|&i| (key[i], i));
     order
 }
 
