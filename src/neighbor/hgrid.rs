@@ -7,9 +7,9 @@
 //! spheres never scan the crowd of other small spheres around a large one, and large
 //! spheres never scan fine cells.
 
+use super::KeyHasher;
 use crate::math::Vector;
 use serde::{Deserialize, Serialize};
-use super::KeyHasher;
 use std::collections::HashMap;
 use std::hash::BuildHasherDefault;
 
