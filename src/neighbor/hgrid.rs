@@ -45,9 +45,13 @@ fn key(ix: i64, iy: i64, iz: i64) -> u64 {
         | ((((iz + OFF) as u64) & MASK) << 42)
 }
 
+/// The integer cell coordinate ⌊x / cell⌋. Written out because `f64::floor` is a libm
+/// call on the x86-64 baseline (no SSE4.1), and the grid build makes millions of them.
 #[inline]
 fn cell_of(x: f64, cell: f64) -> i64 {
-    (x / cell).floor() as i64
+    let q = x / cell;
+    let t = q as i64;
+    t - ((t as f64) > q) as i64
 }
 
 /// Finds every pair (i, j), i < j, with |x_i − x_j| < a_i + a_j, where `a` are search
@@ -95,18 +99,24 @@ pub fn find_pairs(
         levels[l].members.push(i as u32);
         levels[l].max_radius = levels[l].max_radius.max(search_radius[i]);
     }
+    let mut keyed: Vec<(u64, u32)> = Vec::new();
     for level in &mut levels {
         let c = level.cell;
-        let k = |i: &u32| {
-            let x = position[*i as usize];
-            key(cell_of(x.x, c), cell_of(x.y, c), cell_of(x.z, c))
-        };
-        level.members.sort_unstable_by_key(|i| (k(i), *i));
+        keyed.clear();
+        keyed.extend(level.members.iter().map(|&i| {
+            let x = position[i as usize];
+            (key(cell_of(x.x, c), cell_of(x.y, c), cell_of(x.z, c)), i)
+        }));
+        keyed.sort_unstable();
+        level.cells.reserve(keyed.len());
+        for (slot, &(_, i)) in level.members.iter_mut().zip(&keyed) {
+            *slot = i;
+        }
         let mut start = 0;
-        while start < level.members.len() {
-            let kk = k(&level.members[start]);
+        while start < keyed.len() {
+            let kk = keyed[start].0;
             let mut end = start + 1;
-            while end < level.members.len() && k(&level.members[end]) == kk {
+            while end < keyed.len() && keyed[end].0 == kk {
                 end += 1;
             }
             level.cells.insert(kk, (start as u32, end as u32));
@@ -190,9 +200,11 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let n = 1500;
         let x: Vec<Vector> = (0..n)
-            .map(|_| Vector::new(rng.random(), rng.random(), rng.random()) * 0.01)
+            .map(|_| {
+                (Vector::new(rng.random(), rng.random(), rng.random()) - Vector::repeat(0.5)) * 0.01
+            })
             .collect();
-        // Log-uniform radii over three decades.
+        // Log-uniform radii over three decades, centres on both sides of every axis.
         let a: Vec<f64> = (0..n)
             .map(|_| 1e-6 * 10f64.powf(3.0 * rng.random::<f64>()))
             .collect();
