@@ -78,21 +78,25 @@ pub const YIELD_DEPARTURE: f64 = 0.01;
 
 /// Analyses a loading curve given as increasing stresses (Pa) and voids ratios.
 ///
-/// The elastic line is fitted to e against log₁₀σ over the first three levels; the yield
-/// stress is the first level that falls more than [`YIELD_DEPARTURE`] below it (robust to
-/// the steps that bursts of breakage put in a small sample, where the point of maximum
-/// curvature is not). The post-yield range runs from the level after yield to the last
+/// The elastic curve is the Hertzian e = a − c σ^{2/3} (the strain of a packing of
+/// Hertzian spheres with a fixed fabric grows as σ^{2/3}), fitted over the first three
+/// levels; the yield stress is the first level that falls more than [`YIELD_DEPARTURE`]
+/// below it (robust to the steps that bursts of breakage put in a small sample, where
+/// the point of maximum curvature is not). A straight elastic line in e–log σ would bend
+/// away from the data over a decade of stress and call a strong sample yielded long
+/// before it breaks. The post-yield range runs from the level after yield to the last
 /// (at least three levels; otherwise no slopes).
 pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
     let n = stress.len().min(e.len());
     let logs: Vec<f64> = stress[..n].iter().map(|s| s.log10()).collect();
+    let hertz: Vec<f64> = stress[..n].iter().map(|s| s.powf(2.0 / 3.0)).collect();
     let elastic = if n >= 4 {
-        fit_line(&logs[..3], &e[..3])
+        fit_line(&hertz[..3], &e[..3])
     } else {
         None
     };
     let yield_index = elastic
-        .and_then(|f| (3..n).find(|&k| e[k] < f.intercept + f.slope * logs[k] - YIELD_DEPARTURE));
+        .and_then(|f| (3..n).find(|&k| e[k] < f.intercept + f.slope * hertz[k] - YIELD_DEPARTURE));
     let mut out = CompressionAnalysis {
         yield_stress: yield_index.map(|k| stress[k]),
         fit_range: None,
@@ -122,6 +126,11 @@ pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
 mod tests {
     use super::*;
 
+    /// The Hertzian elastic curve e = 0.84 − 0.006 (σ/MPa)^{2/3}.
+    fn elastic(s: f64) -> f64 {
+        0.84 - 0.006 * (s / 1e6).powf(2.0 / 3.0)
+    }
+
     #[test]
     fn recovers_a_bilinear_compression_line() {
         // Elastic to 5 MPa, then e = e_y − 0.5 log10(σ/σ_y).
@@ -130,9 +139,9 @@ mod tests {
             .iter()
             .map(|&s| {
                 if s <= 5e6 {
-                    0.82 - 0.01 * (s / 1e6).log10()
+                    elastic(s)
                 } else {
-                    0.82 - 0.01 * 5f64.log10() - 0.5 * (s / 5e6).log10()
+                    elastic(5e6) - 0.5 * (s / 5e6).log10()
                 }
             })
             .collect();
@@ -142,5 +151,25 @@ mod tests {
         assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
         assert!(a.log_log_slope.unwrap() > 0.0);
         assert_eq!(a.fit_range.unwrap(), [7e6, 40e6]);
+    }
+
+    #[test]
+    fn a_strong_sample_yields_where_it_breaks_not_where_hertz_bends() {
+        // Elastic to 21 MPa (e falls by 0.035 over the decade), then a drop of 0.03 at
+        // 22 MPa: a straight line through 1–3 MPa in e–log σ would pass 0.01 above the
+        // curve near 12 MPa and call that yield.
+        let stress: Vec<f64> = (1..=30).map(|k| k as f64 * 1e6).collect();
+        let e: Vec<f64> = stress
+            .iter()
+            .map(|&s| {
+                elastic(s)
+                    - if s >= 22e6 {
+                        0.03 + 0.3 * (s / 22e6).log10()
+                    } else {
+                        0.0
+                    }
+            })
+            .collect();
+        assert_eq!(analyse_compression(&stress, &e).yield_stress, Some(22e6));
     }
 }
