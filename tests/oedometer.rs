@@ -71,6 +71,43 @@ fn a_small_crushing_run_writes_the_contract_files() {
         .file_name()
         .to_string_lossy()
         .ends_with(".vtk")));
+
+    // `crush compare` reads the run back: one row per directory, with the summary's
+    // numbers and yield / q0.
+    let out = dir.join("compare");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+        .arg("compare")
+        .args([&dir, &dir])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    let field = |name: &str| {
+        let k = table
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name)
+            .unwrap();
+        rows[0][k].parse::<f64>().unwrap()
+    };
+    assert_eq!(field("q0_mpa"), 6.0);
+    assert_eq!(field("particles"), last.particles as f64);
+    assert_eq!(field("e_last"), last.voids_ratio);
+    assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -2,6 +2,7 @@
 
 mod accuracy;
 mod bench;
+mod compare;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -61,6 +62,9 @@ enum Command {
     /// Work-precision report: error against wall time for the solver variants and
     /// settings (CSV, markdown and a log–log plot).
     Accuracy(accuracy::AccuracyArgs),
+    /// Oedometer runs side by side: a table of what each measured and overlaid plots
+    /// (e–log σ, log e–log σ, e against σ/q0, D and same-size contacts against σ).
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -117,6 +121,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Accuracy(args) => accuracy::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Bench(args) => {
             set_threads(args.threads)?;
             bench::run(&args)

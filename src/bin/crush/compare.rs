@@ -1,0 +1,252 @@
+//! `crush compare`: several oedometer runs side by side — one table of what each
+//! measured (yield, yield/q0, C_c, the log–log slope, D, same-size contacts) with the
+//! settings that tell them apart, and overlaid plots, among them e against σ/q0, on
+//! which the paper's Fig. 9 says the curves of different q0 coincide.
+
+use anyhow::{ensure, Context, Result};
+use clap::Args;
+use rapier_crush::scene::{OedometerRun, Stage};
+use rapier_crush::strength::{Distribution, NamedSizeLaw, SizeLaw};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Options of `crush compare`.
+#[derive(Args)]
+pub struct CompareArgs {
+    /// Run directories (each holding checkpoint.cbor and summary.json).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where to write compare.md, compare.csv and the plots.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// What one run measured, with the settings that distinguish it.
+struct Row {
+    label: String,
+    q0_mpa: f64,
+    modulus: f64,
+    size_law: String,
+    distribution: &'static str,
+    fragments: usize,
+    comminution_limit_mm: Option<f64>,
+    stages: Vec<Stage>,
+    e0: f64,
+    yield_mpa: Option<f64>,
+    fit: Option<([f64; 2], f64, f64)>,
+    wall_s: f64,
+    complete: bool,
+}
+
+/// Compares the runs and writes the table and plots.
+pub fn run(args: &CompareArgs) -> Result<()> {
+    let rows = args
+        .dirs
+        .iter()
+        .map(|d| read_row(d))
+        .collect::<Result<Vec<_>>>()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let table = markdown(&rows);
+    print!("{table}");
+    write(&args.out.join("compare.md"), &table)?;
+    write(&args.out.join("compare.csv"), &csv(&rows))?;
+    #[cfg(feature = "plot")]
+    plots(&rows, &args.out)?;
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+fn read_row(dir: &Path) -> Result<Row> {
+    let run = OedometerRun::resume(dir).with_context(|| format!("reading {}", dir.display()))?;
+    let (setup, summary) = (run.setup(), run.summary());
+    ensure!(
+        !summary.stages.is_empty(),
+        "{}: no level recorded yet",
+        dir.display()
+    );
+    let c = &summary.compression;
+    let strength = &setup.strength;
+    Ok(Row {
+        label: dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()),
+        q0_mpa: strength.q0 / 1e6,
+        modulus: strength.modulus,
+        size_law: size_law_name(&strength.size_law, strength.modulus),
+        distribution: distribution_name(strength.distribution),
+        fragments: setup.breakage.mechanism.count(),
+        comminution_limit_mm: strength.comminution_limit.map(|d| d * 1e3),
+        stages: summary.stages.clone(),
+        e0: summary.initial_voids_ratio,
+        yield_mpa: c.yield_stress.map(|s| s / 1e6),
+        fit: c
+            .fit_range
+            .zip(c.compression_index.zip(c.log_log_slope))
+            .map(|(r, (cc, slope))| ([r[0] / 1e6, r[1] / 1e6], cc, slope)),
+        wall_s: summary.wall_time[0] + summary.wall_time[1],
+        complete: summary.complete,
+    })
+}
+
+fn size_law_name(law: &SizeLaw, m: f64) -> String {
+    let name = match law {
+        SizeLaw::Named(NamedSizeLaw::Volume) => "volume",
+        SizeLaw::Named(NamedSizeLaw::Surface) => "surface",
+        SizeLaw::Named(NamedSizeLaw::Griffith) => "Griffith",
+        SizeLaw::Exponent { .. } => "exponent",
+    };
+    format!("{name} (b = {:.3})", law.exponent(m))
+}
+
+fn distribution_name(d: Distribution) -> &'static str {
+    match d {
+        Distribution::Weibull => "Weibull",
+        Distribution::UniformRange => "uniform, fixed range",
+        Distribution::UniformCov => "uniform, constant CoV",
+        Distribution::Single => "single value",
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "–".into(), |v| format!("{v:.digits$}"))
+}
+
+fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| run | q0 (MPa) | m | size law | distribution | fragments | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | N | wall (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let last = r.stages.last().expect("rows have a stage");
+        let _ = writeln!(
+            s,
+            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.0} |",
+            r.label,
+            if r.complete { "" } else { " (incomplete)" },
+            r.q0_mpa,
+            r.modulus,
+            r.size_law,
+            r.distribution,
+            r.fragments,
+            opt(r.comminution_limit_mm, 2),
+            last.target_stress / 1e6,
+            r.e0,
+            last.voids_ratio,
+            opt(r.yield_mpa, 0),
+            opt(r.yield_mpa.map(|y| y / r.q0_mpa), 3),
+            opt(r.fit.map(|f| f.1), 3),
+            opt(r.fit.map(|f| f.2), 3),
+            r.fit.map_or_else(|| "–".into(), |f| format!("{:.0}–{:.0}", f.0[0], f.0[1])),
+            opt(last.fractal.as_ref().map(|f| f.dimension), 2),
+            100.0 * last.same_size_fraction,
+            last.particles,
+            r.wall_s
+        );
+    }
+    s
+}
+
+fn csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "run,q0_mpa,modulus,fragments,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete\n",
+    );
+    let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
+    for r in rows {
+        let last = r.stages.last().expect("rows have a stage");
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.label.replace(',', ";"),
+            r.q0_mpa,
+            r.modulus,
+            r.fragments,
+            last.target_stress / 1e6,
+            r.e0,
+            last.voids_ratio,
+            num(r.yield_mpa),
+            num(r.fit.map(|f| f.1)),
+            num(r.fit.map(|f| f.2)),
+            num(last.fractal.as_ref().map(|f| f.dimension)),
+            last.same_size_fraction,
+            last.particles,
+            r.wall_s,
+            r.complete
+        );
+    }
+    s
+}
+
+#[cfg(feature = "plot")]
+fn plots(rows: &[Row], out: &Path) -> Result<()> {
+    use rapier_crush::io::{Plot, Series};
+    let series = |f: &dyn Fn(&Row, &Stage) -> Option<(f64, f64)>| -> Vec<Series> {
+        rows.iter()
+            .map(|r| Series {
+                label: r.label.clone(),
+                points: r.stages.iter().filter_map(|st| f(r, st)).collect(),
+            })
+            .collect()
+    };
+    let figures = [
+        (
+            "compare_e_log_sigma.svg",
+            "Compression lines",
+            "vertical stress σ (MPa)",
+            "voids ratio e",
+            (true, false),
+            series(&|_, st| Some((st.vertical_stress / 1e6, st.voids_ratio))),
+        ),
+        (
+            "compare_log_e_log_sigma.svg",
+            "Compression lines, double logarithmic",
+            "vertical stress σ (MPa)",
+            "voids ratio e",
+            (true, true),
+            series(&|_, st| Some((st.vertical_stress / 1e6, st.voids_ratio))),
+        ),
+        (
+            "compare_e_sigma_over_q0.svg",
+            "Compression lines against σ / q0 (Fig. 9)",
+            "σ / q0",
+            "voids ratio e",
+            (true, false),
+            series(&|r, st| Some((st.vertical_stress / 1e6 / r.q0_mpa, st.voids_ratio))),
+        ),
+        (
+            "compare_fractal_dimension.svg",
+            "Fractal dimension",
+            "vertical stress σ (MPa)",
+            "D",
+            (false, false),
+            series(&|_, st| {
+                st.fractal
+                    .as_ref()
+                    .map(|f| (st.vertical_stress / 1e6, f.dimension))
+            }),
+        ),
+        (
+            "compare_same_size.svg",
+            "Contacts between same-sized particles",
+            "vertical stress σ (MPa)",
+            "fraction of contacts",
+            (false, false),
+            series(&|_, st| Some((st.vertical_stress / 1e6, st.same_size_fraction))),
+        ),
+    ];
+    for (file, title, x, y, (x_log, y_log), series) in figures {
+        Plot {
+            title: title.into(),
+            x_label: x.into(),
+            y_label: y.into(),
+            x_log,
+            y_log,
+            series,
+        }
+        .write(&out.join(file))?;
+    }
+    Ok(())
+}
