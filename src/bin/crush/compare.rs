@@ -21,6 +21,9 @@ pub struct CompareArgs {
     pub out: PathBuf,
 }
 
+/// A point of a plotted line from a run and one of its stages.
+type PointOf<'a> = &'a dyn Fn(&Row, &Stage) -> Option<(f64, f64)>;
+
 /// What one run measured, with the settings that distinguish it.
 struct Row {
     label: String,
@@ -183,7 +186,7 @@ fn csv(rows: &[Row]) -> String {
 #[cfg(feature = "plot")]
 fn plots(rows: &[Row], out: &Path) -> Result<()> {
     use rapier_crush::io::{Plot, Series};
-    let series = |f: &dyn Fn(&Row, &Stage) -> Option<(f64, f64)>| -> Vec<Series> {
+    let series = |f: PointOf| -> Vec<Series> {
         rows.iter()
             .map(|r| Series {
                 label: r.label.clone(),
