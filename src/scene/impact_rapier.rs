@@ -165,15 +165,15 @@ fn check_finite(grains: &CrushableGrains) -> Result<(), SceneError> {
         .map_err(SceneError::Unstable)
 }
 
-/// Every centre on the particles' side of every wall, the walls moved to the end time.
+/// No particle wholly beyond a wall, the walls moved to the end time.
 fn check_contained(grains: &CrushableGrains, setup: &ImpactSetup) -> Result<(), SceneError> {
     let p = grains.particles();
     for (w, wall) in setup.walls.iter().enumerate() {
         let mut shape = wall.shape;
         shape.translate(&(wall.velocity * grains.time()));
-        if let Some(i) = (0..p.len()).find(|&i| shape.is_crossed_by(&p.position[i])) {
+        if let Some(i) = (0..p.len()).find(|&i| shape.has_escaped(&p.position[i], p.radius[i])) {
             return Err(SceneError::Unstable(format!(
-                "particle {i} has crossed wall {w} at t = {:.6e} s",
+                "particle {i} has left through wall {w} at t = {:.6e} s",
                 grains.time()
             )));
         }

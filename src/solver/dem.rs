@@ -287,14 +287,17 @@ impl DemSolver {
         self.particles.check_finite(self.time)
     }
 
-    /// The first particle whose centre has crossed a wall (it has left its container),
-    /// as a readable message.
+    /// The first particle that lies wholly beyond a wall (it has left its container;
+    /// see [`WallShape::has_escaped`](crate::WallShape::has_escaped)), as a readable
+    /// message.
     pub fn check_contained(&self) -> Result<(), String> {
         let p = &self.particles;
         for (w, wall) in self.walls.iter().enumerate() {
-            if let Some(i) = (0..p.len()).find(|&i| wall.shape.is_crossed_by(&p.position[i])) {
+            if let Some(i) =
+                (0..p.len()).find(|&i| wall.shape.has_escaped(&p.position[i], p.radius[i]))
+            {
                 return Err(format!(
-                    "particle {} (id {}, r = {:.3e} m) has crossed wall {w} at t = {:.6e} s",
+                    "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} at t = {:.6e} s",
                     i, p.id[i], p.radius[i], self.time
                 ));
             }

@@ -121,11 +121,15 @@ impl WallShape {
         }
     }
 
-    /// Whether a centre `x` has crossed the wall's surface to the side where particles
-    /// never are: behind a plane, behind the face of a platen, outside a cylinder.
-    pub fn is_crossed_by(&self, x: &Vector) -> bool {
+    /// Whether a sphere of centre `x` and radius `r` (m) lies entirely beyond the wall's
+    /// surface, on the side where particles never are: behind a plane, behind the face
+    /// of a platen, outside a cylinder. Every wall is solid on that side and pushes a
+    /// centre that is merely past its surface back (a deep contact, as a tiny fragment
+    /// squeezed against the wall by a large grain makes); a sphere wholly inside the wall
+    /// has left its container.
+    pub fn has_escaped(&self, x: &Vector, r: f64) -> bool {
         match *self {
-            WallShape::Plane { point, normal } => (x - point).dot(&normal) < 0.0,
+            WallShape::Plane { point, normal } => (x - point).dot(&normal) < -r,
             WallShape::Disk {
                 centre,
                 normal,
@@ -133,7 +137,7 @@ impl WallShape {
             } => {
                 let rel = x - centre;
                 let h = rel.dot(&normal);
-                h < 0.0 && (rel - normal * h).norm() <= radius
+                h < -r && (rel - normal * h).norm() <= radius
             }
             WallShape::Cylinder {
                 axis_point,
@@ -141,7 +145,7 @@ impl WallShape {
                 radius,
             } => {
                 let rel = x - axis_point;
-                (rel - axis * rel.dot(&axis)).norm() > radius
+                (rel - axis * rel.dot(&axis)).norm() > radius + r
             }
         }
     }
@@ -221,6 +225,26 @@ mod tests {
         let t = w.touch(&x, 0.2).unwrap();
         assert!((t.overlap - 0.25).abs() < 1e-15);
         assert_eq!(t.normal, -Vector::z());
-        assert!(w.is_crossed_by(&x));
+        assert!(!w.has_escaped(&x, 0.2), "a deep contact, not an escape");
+        assert!(w.has_escaped(&Vector::new(0.3, 0.0, -0.21), 0.2));
+        assert!(
+            !w.has_escaped(&Vector::new(1.3, 0.0, -0.5), 0.2),
+            "beside the platen"
+        );
+    }
+
+    #[test]
+    fn a_sphere_escapes_a_cylinder_only_when_wholly_outside() {
+        let w = WallShape::Cylinder {
+            axis_point: Vector::zeros(),
+            axis: Vector::z(),
+            radius: 1.0,
+        };
+        let r = 0.1;
+        let overlap = |x: f64| w.touch(&Vector::new(x, 0.0, 3.0), r).unwrap().overlap;
+        // Centre 0.05 past the surface: overlap 1.5 r, still pushed back inwards.
+        assert!((overlap(1.05) - 0.15).abs() < 1e-12);
+        assert!(!w.has_escaped(&Vector::new(1.05, 0.0, 3.0), r));
+        assert!(w.has_escaped(&Vector::new(0.0, -1.11, 3.0), r));
     }
 }
