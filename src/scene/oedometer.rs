@@ -292,8 +292,12 @@ impl OedometerRun {
                 self.platen,
                 self.area,
                 target,
-                (loading.stress_tolerance, loading.max_passes),
-                u64::MAX,
+                LevelControl {
+                    tolerance: loading.stress_tolerance,
+                    max_passes: loading.max_passes,
+                    budget: u64::MAX,
+                    progress,
+                },
             )?;
             let wall = wall_before + clock.elapsed().as_secs_f64();
             let stage = record_stage(
@@ -350,8 +354,12 @@ impl OedometerRun {
             self.platen,
             self.area,
             target,
-            (loading.stress_tolerance, loading.max_passes),
-            steps,
+            LevelControl {
+                tolerance: loading.stress_tolerance,
+                max_passes: loading.max_passes,
+                budget: steps,
+                progress: false,
+            },
         )?;
         Ok((self.dem.steps() - first, held.passes))
     }
@@ -459,10 +467,25 @@ pub(super) struct Held {
     pub(super) time_step_reductions: u64,
 }
 
+/// When a level counts as held, and how it reports.
+#[derive(Clone, Copy, Debug)]
+struct LevelControl {
+    /// Relative stress error within which the level is reached.
+    tolerance: f64,
+    /// Breakage passes after which the level is recorded anyway, as not settled.
+    max_passes: u32,
+    /// Steps after which the level is left part-way (not settled).
+    budget: u64,
+    /// Print a line every [`PASSES_PER_REPORT`] passes of a long level.
+    progress: bool,
+}
+
+/// Passes between the progress lines of a level that keeps breaking grains.
+const PASSES_PER_REPORT: u32 = 10;
+
 /// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
-/// while the stress is within tolerance and the platen is at rest, or until `budget`
-/// steps have been taken (then the level is not converged).
-#[allow(clippy::too_many_arguments)]
+/// while the stress is within tolerance and the platen is at rest, or until the step
+/// budget is spent (then the level is not converged).
 fn hold_level(
     dem: &mut DemSolver,
     layer: &mut CrushingLayer,
@@ -470,10 +493,16 @@ fn hold_level(
     platen: usize,
     area: f64,
     target: f64,
-    (tolerance, max_passes): (f64, u32),
-    budget: u64,
+    control: LevelControl,
 ) -> Result<Held, SceneError> {
+    let LevelControl {
+        tolerance,
+        max_passes,
+        budget,
+        progress,
+    } = control;
     let mut passes = 0;
+    let mut broke_since_report = 0;
     let first_step = dem.steps();
     let mut deepest = 0.0_f64;
     let reductions_before = dem.time_step_reductions();
@@ -508,6 +537,16 @@ fn hold_level(
         let broke = layer.step(dem);
         passes += 1;
         let stress = dem.walls()[platen].force.z / area;
+        broke_since_report += broke;
+        if progress && passes % PASSES_PER_REPORT == 0 {
+            eprintln!(
+                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}, {} particles, σ = {:.3} MPa",
+                target / 1e6,
+                dem.particles().len(),
+                stress / 1e6
+            );
+            broke_since_report = 0;
+        }
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
         if settled || passes >= max_passes {
