@@ -179,6 +179,46 @@ fn a_resumed_run_gives_the_results_of_an_uninterrupted_one() {
 }
 
 #[test]
+fn a_level_advanced_step_by_step_follows_the_uninterrupted_one() {
+    // `OedometerRun::advance` (used by `crush bench --checkpoint`) in one-step calls,
+    // so that a call ends on every step a breakage pass falls due.
+    use rapier_crush::scene::OedometerRun;
+    let s = Scenario::from_json(SMALL).unwrap();
+    let setup = s.oedometer_setup().unwrap();
+    let base = std::env::temp_dir().join(format!("crush-advance-{}", std::process::id()));
+    let start = |name: &str| {
+        let dir = base.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut run = OedometerRun::prepare(
+            &setup,
+            s.common.dem_config(),
+            s.common.friction.wall,
+            s.common.seed,
+            false,
+        )
+        .unwrap();
+        run.run(&dir, Some(1), false).unwrap();
+        run
+    };
+    let (mut whole, mut split) = (start("whole"), start("split"));
+    let (steps, passes) = whole.advance(20_000).unwrap();
+    assert!(passes >= 3, "the level must see passes ({passes})");
+    let mut taken = 0;
+    while taken < steps {
+        taken += split.advance(1).unwrap().0;
+    }
+    let (a, b) = (whole.solver().particles(), split.solver().particles());
+    assert!(
+        a.len() > 100,
+        "grains must break on this level ({})",
+        a.len()
+    );
+    assert_eq!(a.id, b.id);
+    assert_eq!(a.position, b.position, "positions must agree bit for bit");
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
 fn resuming_without_a_checkpoint_names_the_file() {
     let dir = std::env::temp_dir().join(format!("crush-no-checkpoint-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

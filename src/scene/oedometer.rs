@@ -523,15 +523,18 @@ fn hold_level(
             dem.check_finite().map_err(SceneError::Unstable)?;
             dem.check_contained().map_err(SceneError::Unstable)?;
         }
-        if dem.steps() - first_step >= budget {
-            return Ok(Held {
-                converged: false,
-                passes,
-                deepest_wall_overlap: deepest,
-                time_step_reductions: dem.time_step_reductions() - reductions_before,
-            });
-        }
+        // The budget is checked after a due pass has run, never instead of it, so that
+        // a level loaded in several `advance` calls follows the uninterrupted one.
+        let out_of_budget = dem.steps() - first_step >= budget;
         if !layer.is_due(dem.time()) {
+            if out_of_budget {
+                return Ok(Held {
+                    converged: false,
+                    passes,
+                    deepest_wall_overlap: deepest,
+                    time_step_reductions: dem.time_step_reductions() - reductions_before,
+                });
+            }
             continue;
         }
         let broke = layer.step(dem);
@@ -549,7 +552,7 @@ fn hold_level(
         }
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
-        if settled || passes >= max_passes {
+        if settled || passes >= max_passes || out_of_budget {
             return Ok(Held {
                 converged: settled,
                 passes,
