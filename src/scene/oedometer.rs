@@ -285,20 +285,7 @@ impl OedometerRun {
         let clock = Instant::now();
         let wall_before = self.summary.wall_time[1];
         for (level, &target) in all.iter().enumerate().take(last).skip(first) {
-            let held = hold_level(
-                &mut self.dem,
-                &mut self.layer,
-                &mut self.servo,
-                self.platen,
-                self.area,
-                target,
-                LevelControl {
-                    tolerance: loading.stress_tolerance,
-                    max_passes: loading.max_passes,
-                    budget: u64::MAX,
-                    progress,
-                },
-            )?;
+            let held = self.hold(target, u64::MAX, progress)?;
             let wall = wall_before + clock.elapsed().as_secs_f64();
             let stage = record_stage(
                 &self.dem,
@@ -347,7 +334,15 @@ impl OedometerRun {
             return Ok((0, 0));
         };
         let first = self.dem.steps();
-        let held = hold_level(
+        let held = self.hold(target, steps, false)?;
+        Ok((self.dem.steps() - first, held.passes))
+    }
+
+    /// Holds the level `target` (Pa) under the scenario's loading settings, for at most
+    /// `budget` steps.
+    fn hold(&mut self, target: f64, budget: u64, progress: bool) -> Result<Held, SceneError> {
+        let loading = self.setup.loading;
+        hold_level(
             &mut self.dem,
             &mut self.layer,
             &mut self.servo,
@@ -357,11 +352,10 @@ impl OedometerRun {
             LevelControl {
                 tolerance: loading.stress_tolerance,
                 max_passes: loading.max_passes,
-                budget: steps,
-                progress: false,
+                budget,
+                progress,
             },
-        )?;
-        Ok((self.dem.steps() - first, held.passes))
+        )
     }
 
     /// Recreates the two tables with the rows of the levels recorded so far.
@@ -511,7 +505,7 @@ fn hold_level(
             .map(|_| ())
             .map_err(SceneError::Unstable)
     };
-    loop {
+    let converged = loop {
         let stress = dem.walls()[platen].force.z / area;
         servo.update(dem, platen, stress, target);
         dem.step();
@@ -528,12 +522,7 @@ fn hold_level(
         let out_of_budget = dem.steps() - first_step >= budget;
         if !layer.is_due(dem.time()) {
             if out_of_budget {
-                return Ok(Held {
-                    converged: false,
-                    passes,
-                    deepest_wall_overlap: deepest,
-                    time_step_reductions: dem.time_step_reductions() - reductions_before,
-                });
+                break false;
             }
             continue;
         }
@@ -553,14 +542,15 @@ fn hold_level(
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
         if settled || passes >= max_passes || out_of_budget {
-            return Ok(Held {
-                converged: settled,
-                passes,
-                deepest_wall_overlap: deepest,
-                time_step_reductions: dem.time_step_reductions() - reductions_before,
-            });
+            break settled;
         }
-    }
+    };
+    Ok(Held {
+        converged,
+        passes,
+        deepest_wall_overlap: deepest,
+        time_step_reductions: dem.time_step_reductions() - reductions_before,
+    })
 }
 
 /// What a stage records of a cell, whichever solver holds it.

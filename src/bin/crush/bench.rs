@@ -222,8 +222,21 @@ fn timed(
     run(dem)?;
     let wall_s = start.elapsed().as_secs_f64();
     dem.check_finite().map_err(anyhow::Error::msg)?;
+    Ok(figure(case, phase, threads, dem, (s0, b0), wall_s))
+}
+
+/// The figure of a window of `wall_s` seconds that began at step and list-build counts
+/// `(s0, b0)` and left the solver in `dem`.
+fn figure(
+    case: &str,
+    phase: &str,
+    threads: usize,
+    dem: &DemSolver,
+    (s0, b0): (u64, usize),
+    wall_s: f64,
+) -> Figure {
     let steps = dem.steps() - s0;
-    Ok(Figure {
+    Figure {
         case: case.into(),
         phase: phase.into(),
         threads,
@@ -235,7 +248,7 @@ fn timed(
         contacts: contacts(dem),
         candidates: dem.candidate_pairs(),
         list_builds: dem.neighbor_stats().1 - b0,
-    })
+    }
 }
 
 fn oedometer_walls(dem: &mut DemSolver) {
@@ -668,28 +681,18 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
 fn checkpoint_window(dir: &std::path::Path, steps: u64, threads: usize) -> Result<Figure> {
     let mut run = rapier_crush::scene::OedometerRun::resume(dir)
         .with_context(|| format!("resuming {}", dir.display()))?;
-    let (s0, b0) = (run.solver().steps(), run.solver().neighbor_stats().1);
+    let start_counts = (run.solver().steps(), run.solver().neighbor_stats().1);
     let start = Instant::now();
-    let (taken, passes) = run.advance(steps)?;
+    let (_, passes) = run.advance(steps)?;
     let wall_s = start.elapsed().as_secs_f64();
-    let dem = run.solver();
+    let phase = format!("next level of {}", dir.display());
+    let f = figure("ckpt", &phase, threads, run.solver(), start_counts, wall_s);
     eprintln!(
-        "  checkpoint: {taken} steps, {passes} breakage passes, a list build every {:.1} steps",
-        (dem.steps() - s0) as f64 / (dem.neighbor_stats().1 - b0).max(1) as f64
+        "  checkpoint: {} steps, {passes} breakage passes, a list build every {:.1} steps",
+        f.steps,
+        f.steps as f64 / f.list_builds.max(1) as f64
     );
-    Ok(Figure {
-        case: "ckpt".into(),
-        phase: format!("next level of {}", dir.display()),
-        threads,
-        particles: dem.particles().len(),
-        steps: taken,
-        wall_s,
-        particle_steps_per_s: dem.particles().len() as f64 * taken as f64 / wall_s,
-        dt: dem.dt(),
-        contacts: contacts(dem),
-        candidates: dem.candidate_pairs(),
-        list_builds: dem.neighbor_stats().1 - b0,
-    })
+    Ok(f)
 }
 
 /// `variants2k` / `variants20k`: `n` quartz grains (r = 0.5 mm) settled under gravity in
