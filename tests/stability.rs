@@ -346,3 +346,77 @@ fn the_rapier_variants_past_the_stability_limit() {
     eprintln!("rapier-hertz: largest fixed step that ran {largest} T_R");
     assert!((1.0..5.0).contains(&largest));
 }
+
+/// A 0.1 mm quartz sphere squeezed between two rigid platens closing at 0.05 m/s each,
+/// to an overlap of 30 % of its radius on each side, with a step of one Rayleigh time:
+/// its contacts stiffen (k ∝ √δ) past the step's limit within a few hundred steps.
+/// Only `step` is called, as an embedding app would. Returns the solver and the largest
+/// off-centre drift of the sphere (m), which an unstable step makes grow without bound.
+fn squeeze(density_scaling: Option<f64>) -> (DemSolver, f64) {
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let r = 1e-4;
+    let mut config = DemConfig::default()
+        .with_friction(0.0)
+        .with_time_step(TimeStep::Safety(1.0));
+    if let Some(target) = density_scaling {
+        config = config.with_density_scaling(target);
+    }
+    let mut dem = DemSolver::new(vec![quartz], config);
+    dem.add_wall(floor());
+    let mut lid = Wall::new(WallShape::Plane {
+        point: Vector::new(0.0, 0.0, 2.0 * r),
+        normal: -Vector::z(),
+    });
+    lid.velocity = Vector::new(0.0, 0.0, -0.05);
+    dem.add_wall(lid);
+    dem.walls_mut()[0].velocity = Vector::new(0.0, 0.0, 0.05);
+    dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, r), r, 0));
+    let mut drift = 0.0_f64;
+    while dem.walls()[1].shape.origin().z - dem.walls()[0].shape.origin().z > 1.4 * r {
+        dem.step();
+        assert!(
+            dem.dt() <= dem.stability_limit(),
+            "step {}: dt {:.3e} s past the limit {:.3e} s",
+            dem.steps(),
+            dem.dt(),
+            dem.stability_limit()
+        );
+        dem.check_finite().unwrap();
+        drift = drift.max((dem.particles().position[0].z - r).abs());
+    }
+    (dem, drift)
+}
+
+/// A contact that stiffens between two steps is caught at the next one: without density
+/// scaling the step is lowered, with it the sphere's inertia is raised and the step
+/// stays at the target. Either way the sphere stays centred between the platens.
+#[test]
+fn a_contact_stiffening_past_the_limit_is_caught_at_the_next_step() {
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let t_r = rayleigh_time(1e-4, &quartz, 1.0);
+    let (lowered, drift) = squeeze(None);
+    eprintln!(
+        "no scaling: dt {:.3e} s from T_R {t_r:.3e} s, {} reductions, drift {drift:.2e} m",
+        lowered.dt(),
+        lowered.time_step_reductions()
+    );
+    assert!(
+        lowered.time_step_reductions() > 0,
+        "test setup: the limit must be crossed"
+    );
+    assert_eq!(lowered.inertia_raises(), 0);
+    assert!(drift < 1e-9, "{drift:e}");
+
+    let (scaled, drift) = squeeze(Some(2.0 * t_r));
+    eprintln!(
+        "scaling to 2 T_R: dt {:.3e} s, {} inertia raises, mass scale {:.3}, drift {drift:.2e} m",
+        scaled.dt(),
+        scaled.inertia_raises(),
+        scaled.particles().mass_scale[0]
+    );
+    assert_eq!(scaled.time_step_reductions(), 0);
+    assert!(scaled.inertia_raises() > 0);
+    assert!((scaled.dt() / (2.0 * t_r) - 1.0).abs() < 1e-12);
+    assert!(scaled.particles().mass_scale[0] > 4.0);
+    assert!(drift < 1e-9, "{drift:e}");
+}

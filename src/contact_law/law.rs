@@ -32,6 +32,9 @@ pub struct ContactForce {
     pub total: Vector,
     /// The tangential part F_t (N), which alone produces a moment about the centres.
     pub tangential: Vector,
+    /// The normal tangent stiffness dF_n/dδ = 2 E* √(R* δ) (N/m) of the Hertz spring,
+    /// from which a solver bounds its stable time step (`references.md`).
+    pub stiffness: f64,
 }
 
 /// Hertz normal force, Mindlin tangential spring with Coulomb cap, and optional viscous
@@ -76,8 +79,8 @@ impl ContactLaw {
         let elastic = 4.0 / 3.0 * pair.e_eff * sqrt_rd * overlap;
         let v_n = v_rel.dot(n);
         let damp = DASHPOT_PREFACTOR * self.beta;
+        let s_n = 2.0 * pair.e_eff * sqrt_rd;
         let normal = if damp > 0.0 {
-            let s_n = 2.0 * pair.e_eff * sqrt_rd;
             (elastic - damp * (s_n * pair.m_eff).sqrt() * v_n).max(0.0)
         } else {
             elastic
@@ -95,6 +98,7 @@ impl ContactLaw {
             normal,
             total: tangential_force - n * normal,
             tangential: tangential_force,
+            stiffness: s_n,
         }
     }
 }

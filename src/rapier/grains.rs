@@ -417,7 +417,7 @@ impl CrushableGrains {
                 k_sum[j] += k;
             }
         }
-        contact_stability_limit(&k_sum, p)
+        contact_stability_limit(k_sum, p)
     }
 
     /// Keeps the world's step below [`Self::stability_limit`] in Hertz mode: a fixed

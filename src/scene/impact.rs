@@ -65,7 +65,7 @@ pub struct ImpactSummary {
     /// Kinetic energy at the start and at the end (J).
     pub kinetic_energy: [f64; 2],
     /// How often the time step had to be lowered below the rule's value because the
-    /// contacts' stability limit was smaller (see `DemSolver::enforce_stability`).
+    /// contacts' stability limit was smaller (see `DemSolver::step`).
     pub time_step_reductions: u64,
 }
 

@@ -24,9 +24,6 @@ use std::time::Instant;
 pub(super) const SEATING_FRACTION: f64 = 0.01;
 /// Steps between checks of finiteness and containment.
 const CHECK_INTERVAL: u64 = 2000;
-/// Steps between checks of the time step against the contacts' stability limit (the
-/// solver also checks by itself whenever fragments appear).
-const STABILITY_INTERVAL: u64 = 100;
 
 /// One recorded stress level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -57,6 +54,10 @@ pub struct Stage {
     /// Times during the level the step was lowered below the rule's value to stay under
     /// the contacts' stability limit (fragments' large overlaps are stiff).
     pub time_step_reductions: u64,
+    /// Times during the level a particle's inertia was raised instead, because with
+    /// density scaling its contacts alone were past the limit (`dem` only).
+    #[serde(default)]
+    pub inertia_raises: u64,
     /// Wall-clock time since the start of loading (s).
     pub wall_time: f64,
     /// Fractal dimension of the grading (eq. 9), once it can be fitted.
@@ -459,6 +460,8 @@ pub(super) struct Held {
     pub(super) deepest_wall_overlap: f64,
     /// Times the step was lowered to stay below the contacts' stability limit.
     pub(super) time_step_reductions: u64,
+    /// Times a particle's inertia was raised for the same reason (`dem` only).
+    pub(super) inertia_raises: u64,
 }
 
 /// When a level counts as held, and how it reports.
@@ -500,19 +503,13 @@ fn hold_level(
     let first_step = dem.steps();
     let mut deepest = 0.0_f64;
     let reductions_before = dem.time_step_reductions();
-    let stable = |dem: &mut DemSolver| -> Result<(), SceneError> {
-        dem.enforce_stability()
-            .map(|_| ())
-            .map_err(SceneError::Unstable)
-    };
+    let raises_before = dem.inertia_raises();
     let converged = loop {
         let stress = dem.walls()[platen].force.z / area;
         servo.update(dem, platen, stress, target);
         dem.step();
         deepest = deepest.max(dem.deepest_wall_overlap());
-        if dem.steps() % STABILITY_INTERVAL == 0 {
-            stable(dem)?;
-        }
+        dem.enforce_stability().map_err(SceneError::Unstable)?;
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
             dem.check_contained().map_err(SceneError::Unstable)?;
@@ -550,6 +547,7 @@ fn hold_level(
         passes,
         deepest_wall_overlap: deepest,
         time_step_reductions: dem.time_step_reductions() - reductions_before,
+        inertia_raises: dem.inertia_raises() - raises_before,
     })
 }
 
@@ -591,6 +589,7 @@ pub(super) fn stage_of(
         passes: held.passes,
         deepest_wall_overlap: held.deepest_wall_overlap,
         time_step_reductions: held.time_step_reductions,
+        inertia_raises: held.inertia_raises,
         wall_time,
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,

@@ -213,6 +213,7 @@ fn hold_level(
                 passes,
                 deepest_wall_overlap: deepest,
                 time_step_reductions: reductions,
+                inertia_raises: 0,
             });
         }
     }

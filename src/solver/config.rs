@@ -27,7 +27,11 @@ pub struct DemConfig {
     /// Time-step rule. Default: 0.2 × the smallest Rayleigh time.
     pub time_step: TimeStep,
     /// Density scaling to this target time step (s), PFC-style; `None` (default) is off.
-    /// Only the inertial mass is scaled, so gravity and mass balance stay physical.
+    /// Each particle's inertia is scaled so that safety × its Rayleigh time reaches the
+    /// target; and where its contacts alone would still put the stability limit below
+    /// the step (a tiny fragment pressed deep into a grain or a wall, k ∝ √δ), its inertia
+    /// is raised further instead of the whole system's step being lowered. Only the
+    /// inertial mass is scaled, so gravity and mass balance stay physical.
     pub density_scaling: Option<f64>,
     /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
     pub skin_fraction: f64,

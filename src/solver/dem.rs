@@ -37,6 +37,9 @@ struct PairState {
     moment: Vector,
     /// Overlap (m); 0 means apart.
     overlap: f64,
+    /// Normal tangent stiffness 2E*√(R*δ) (N/m), for the stability limit.
+    #[serde(default)]
+    stiffness: f64,
 }
 
 /// The result of the last force evaluation for one particle–wall candidate.
@@ -50,13 +53,19 @@ struct WallState {
     normal: Vector,
     /// Overlap (m); ≤ 0 means apart.
     overlap: f64,
+    /// Normal tangent stiffness 2E*√(R*δ) (N/m), for the stability limit.
+    #[serde(default)]
+    stiffness: f64,
 }
 
-/// Force and moment on a particle (N, N m).
+/// Force and moment on a particle (N, N m), and the summed normal stiffness of its
+/// contacts (N/m), which bounds the stable step.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 struct Load {
     force: Vector,
     torque: Vector,
+    #[serde(default)]
+    stiffness: f64,
 }
 
 /// An explicit Hertz–Mindlin DEM solver over a [`ParticleStore`] and rigid [`Wall`]s.
@@ -97,6 +106,18 @@ pub struct DemSolver {
     forces_valid: bool,
     /// Times the step was lowered below the rule's value by the stability limit.
     time_step_reductions: u64,
+    /// The stability limit of the contacts of the last force evaluation (s).
+    #[serde(default = "no_limit")]
+    stability_limit: f64,
+    /// Particles whose inertia was raised for their contacts' stiffness, counted each time.
+    #[serde(default)]
+    inertia_raises: u64,
+}
+
+/// The stability limit without contacts (s), also what an older checkpoint starts from:
+/// its first force evaluation sets the real one.
+fn no_limit() -> f64 {
+    f64::INFINITY
 }
 
 impl DemSolver {
@@ -125,6 +146,8 @@ impl DemSolver {
             dirty: true,
             forces_valid: false,
             time_step_reductions: 0,
+            stability_limit: f64::INFINITY,
+            inertia_raises: 0,
         }
     }
 
@@ -238,28 +261,68 @@ impl DemSolver {
         }
         // New particles (fragments above all) can bring contacts far stiffer than the
         // Rayleigh time assumes: check them before the first step integrates them.
-        if refreshed && matches!(self.config.time_step, TimeStep::Safety(_)) {
-            self.lower_to_limit(self.stability_limit());
+        if refreshed {
+            self.guard_step();
         }
     }
 
     /// How often the step has been lowered below the rule's value by the stability limit
-    /// of the contacts ([`Self::enforce_stability`], and at every refresh).
+    /// of the contacts (checked at every step, see [`Self::step`]).
     pub fn time_step_reductions(&self) -> u64 {
         self.time_step_reductions
     }
 
-    /// Lowers dt to half of `limit` if it exceeds it; returns whether it did.
-    fn lower_to_limit(&mut self, limit: f64) -> bool {
-        if self.dt <= limit {
-            return false;
+    /// How often a particle's inertia has been raised past its density scaling because
+    /// its contacts alone would have put the stability limit below the step (see
+    /// [`DemConfig::density_scaling`](crate::DemConfig::density_scaling)).
+    pub fn inertia_raises(&self) -> u64 {
+        self.inertia_raises
+    }
+
+    /// Keeps a safety-factor step below the stability limit of the contacts just
+    /// evaluated. With density scaling, each particle whose own Gershgorin row puts the
+    /// limit below the step gets the inertia that puts it at twice the step (PFC's
+    /// per-ball scaling from the stiffness sum); otherwise, or if that is not enough,
+    /// dt is lowered to half the limit. A fixed step is never changed:
+    /// [`Self::enforce_stability`] reports it.
+    fn guard_step(&mut self) {
+        if !matches!(self.config.time_step, TimeStep::Safety(_)) || self.dt <= self.stability_limit
+        {
+            return;
         }
-        self.dt = 0.5 * limit;
-        self.time_step_reductions += 1;
-        true
+        if self.config.density_scaling.is_some() {
+            self.raise_stiff_inertia();
+        }
+        if self.dt > self.stability_limit {
+            self.dt = 0.5 * self.stability_limit;
+            self.time_step_reductions += 1;
+        }
+    }
+
+    /// Raises the inertial mass of every particle with 2 Σk / m > (2/dt)² so that
+    /// 2 Σk / m = 1/dt², then re-measures the limit. Only inertia changes: weight, the
+    /// mass balance and the stresses of a static packing are untouched.
+    fn raise_stiff_inertia(&mut self) {
+        let p = &mut self.particles;
+        let dt2 = self.dt * self.dt;
+        for (i, load) in self.load.iter().enumerate() {
+            let omega2_dt2 = 2.0 * load.stiffness / (p.mass[i] * p.mass_scale[i]) * dt2;
+            if omega2_dt2 > 4.0 {
+                p.mass_scale[i] *= omega2_dt2;
+                self.inertia_raises += 1;
+            }
+        }
+        self.stability_limit =
+            contact_stability_limit(self.load.iter().map(|l| l.stiffness), &self.particles);
     }
 
     /// Advances the system by one time step.
+    ///
+    /// After the new forces are evaluated, the step for the next one is checked against
+    /// their stability limit and, with a safety-factor rule, lowered to half of it if it
+    /// is past it. The check is at every step because a contact can stiffen past the
+    /// limit within a few: a 0.15 µm fragment squeezed between the platens at 26 MPa
+    /// went from stable to non-finite in 5 steps (`docs/results.md`).
     pub fn step(&mut self) {
         self.prepare();
         let dt = self.dt;
@@ -279,6 +342,7 @@ impl DemSolver {
         }
         self.compute_forces();
         self.kick(0.5 * dt);
+        self.guard_step();
         self.steps += 1;
     }
 
@@ -305,59 +369,28 @@ impl DemSolver {
         Ok(())
     }
 
-    /// The stability limit of the current contacts (s): 2/ω_max, with ω_max² bounded by
-    /// max_i 2 Σ_j k_ij / m_i (Gershgorin on M⁻¹K; exact for an isolated pair of equal
-    /// spheres), k the Hertz tangent stiffness 2E*√(R*δ) of each touching contact and
-    /// m_i the inertial mass. Overlapping fragments are far stiffer than ordinary
-    /// contacts (k ∝ √δ), which is why the limit is measured from the contacts present
-    /// rather than from the Rayleigh time. Infinite without contacts.
+    /// The stability limit of the contacts of the last force evaluation (s): 2/ω_max,
+    /// with ω_max² bounded by max_i 2 Σ_j k_ij / m_i (Gershgorin on M⁻¹K; exact for an
+    /// isolated pair of equal spheres), k the Hertz tangent stiffness 2E*√(R*δ) of each
+    /// touching contact and m_i the inertial mass. Overlapping fragments are far stiffer
+    /// than ordinary contacts (k ∝ √δ), which is why the limit is measured from the
+    /// contacts present rather than from the Rayleigh time. Infinite without contacts.
     pub fn stability_limit(&self) -> f64 {
-        let p = &self.particles;
-        let nm = self.materials.len();
-        let mut k_sum = vec![0.0_f64; p.len()];
-        for (&[i, j], s) in self.list.pairs.iter().zip(&self.pair_state) {
-            if s.overlap > 0.0 {
-                let (i, j) = (i as usize, j as usize);
-                let e = self.pair_moduli[p.material[i] * nm + p.material[j]].young;
-                let k = hertz::normal_stiffness(
-                    e,
-                    effective_radius(p.radius[i], p.radius[j]),
-                    s.overlap,
-                );
-                k_sum[i] += k;
-                k_sum[j] += k;
-            }
-        }
-        for (&[i, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
-            if s.overlap > 0.0 {
-                let i = i as usize;
-                let e = self.wall_moduli[w as usize * nm + p.material[i]].young;
-                k_sum[i] += hertz::normal_stiffness(e, p.radius[i], s.overlap);
-            }
-        }
-        contact_stability_limit(&k_sum, p)
+        self.stability_limit
     }
 
-    /// Keeps the time step below the stability limit of the current contacts. With a
-    /// fixed step that is past the limit it returns an error that names both; with a
-    /// safety-factor rule it lowers the step to half the limit until the particles next
-    /// change, and returns the new step so the caller can say so (it is also counted in
-    /// [`Self::time_step_reductions`]). The same check runs by itself in
-    /// [`Self::prepare`] whenever particles were added or replaced.
-    pub fn enforce_stability(&mut self) -> Result<Option<f64>, String> {
-        let limit = self.stability_limit();
-        if self.dt <= limit {
-            return Ok(None);
-        }
+    /// Checks a fixed time step against the stability limit of the current contacts
+    /// and returns an error that names both if it is past it. A safety-factor rule needs
+    /// no call: [`Self::step`] keeps its step below the limit by itself (the reductions
+    /// are counted in [`Self::time_step_reductions`]). O(1); call it after every step.
+    pub fn enforce_stability(&self) -> Result<(), String> {
+        let limit = self.stability_limit;
         match self.config.time_step {
-            TimeStep::Fixed(dt) => Err(format!(
+            TimeStep::Fixed(dt) if dt > limit => Err(format!(
                 "the fixed time step {dt:.3e} s exceeds the stability limit {limit:.3e} s of the current contacts (2/ω_max of their Hertz stiffness) at t = {:.6e} s",
                 self.time
             )),
-            TimeStep::Safety(_) => {
-                self.lower_to_limit(limit);
-                Ok(Some(self.dt))
-            }
+            _ => Ok(()),
         }
     }
 
@@ -549,7 +582,7 @@ impl DemSolver {
                     let i = first + k;
                     let m = mass[i] * scale[i];
                     let inertia = 0.4 * m * radius[i] * radius[i];
-                    let Load { force, torque } = load[i];
+                    let Load { force, torque, .. } = load[i];
                     let (force, torque) = if alpha > 0.0 {
                         (
                             local_damping(force, v, alpha),
@@ -596,6 +629,8 @@ impl DemSolver {
         for (&[_, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
             self.walls[w as usize].force -= s.force;
         }
+        self.stability_limit =
+            contact_stability_limit(self.load.iter().map(|l| l.stiffness), &self.particles);
         self.forces_valid = true;
     }
 
@@ -709,6 +744,7 @@ fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
     load.extend(mass.iter().map(|&m| Load {
         force: g * m,
         torque: Vector::zeros(),
+        stiffness: 0.0,
     }));
 }
 
@@ -735,6 +771,7 @@ impl Load {
             self.force -= s.force;
         }
         self.torque += s.moment * (radius - 0.5 * s.overlap);
+        self.stiffness += s.stiffness;
     }
 
     #[inline]
@@ -742,6 +779,7 @@ impl Load {
         if s.overlap > 0.0 {
             self.force += s.force;
             self.torque += s.moment * (radius - 0.5 * s.overlap);
+            self.stiffness += s.stiffness;
         }
     }
 }
@@ -813,6 +851,7 @@ impl PairContext<'_> {
             force: f.total * scale,
             moment: n.cross(&f.tangential) * scale,
             overlap,
+            stiffness: f.stiffness,
         })
     }
 
@@ -885,6 +924,7 @@ fn wall_contact(
         moment: n.cross(&f.tangential),
         normal: n,
         overlap: touch.overlap,
+        stiffness: f.stiffness,
     }
 }
 

@@ -268,9 +268,7 @@ fn load(packing: &DemSolver, config: DemConfig, area: f64, targets: &[f64]) -> R
             let stress = dem.walls()[platen].force.z / area;
             servo.update(&mut dem, platen, stress, target);
             dem.step();
-            if k % 100 == 0 {
-                dem.enforce_stability().map_err(anyhow::Error::msg)?;
-            }
+            dem.enforce_stability().map_err(anyhow::Error::msg)?;
             if k % 1000 == 999
                 && (stress / target - 1.0).abs() < 0.005
                 && servo.speed.abs() < 0.01 * servo.max_speed
