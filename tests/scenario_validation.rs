@@ -206,3 +206,20 @@ fn cli_validate_exits_non_zero_and_names_the_field() {
     assert_eq!(summary["particles"].as_array().unwrap().len(), 2);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_skin_floor_outside_zero_to_one_is_rejected() {
+    let floor = |f: &str| {
+        with(
+            "\"duration\"",
+            &format!("\"neighbor\": {{ \"skin_floor\": {f} }}, \"duration\""),
+        )
+    };
+    let s = Scenario::from_json(&floor("0.25")).unwrap();
+    assert_eq!(s.common.dem_config().skin_floor, 0.25);
+    for (bad, why) in [("-0.1", "≥ 0"), ("1.5", "at most 1")] {
+        let (field, msg) = error_of(&floor(bad));
+        assert_eq!(field, "neighbor.skin_floor", "{msg}");
+        assert!(msg.contains(why), "{msg}");
+    }
+}

@@ -5,7 +5,9 @@
 use rand::{Rng, SeedableRng};
 use rapier_crush::neighbor::hgrid;
 use rapier_crush::stress::{particle_stresses, PrincipalStress};
-use rapier_crush::{Damping, DemConfig, DemSolver, Material, Sphere, Vector, Wall, WallShape};
+use rapier_crush::{
+    Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape,
+};
 
 fn quartz() -> Material {
     Material::new(28e9, 0.25, 2650.0)
@@ -292,4 +294,38 @@ fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
         2 * adaptive < fixed,
         "{adaptive} builds with speed-dependent skins, {fixed} without"
     );
+}
+
+#[test]
+fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
+    // One particle in ten is a 20 µm fine among 1.2–2 mm grains, a size ratio of 60–100
+    // as in late crushing levels. The floor widens the fines' skins to a quarter of the
+    // mean radius and caps the grains' at the mean: every contact is still listed at
+    // every step, with fewer rebuilds than skins tied to the smallest particle.
+    // The fines keep the grains' mass, so the grains' step stays stable for them.
+    let mut grains = cloud(17, 400);
+    grains.prepare();
+    let dt = TimeStep::Fixed(grains.dt());
+    let run = |floor: f64| {
+        let mut dem = cloud(17, 400);
+        dem.set_config(dem.config().with_skin_floor(floor).with_time_step(dt));
+        for i in (0..400).step_by(10) {
+            dem.particles_mut().radius[i] = 2e-5;
+        }
+        let mut contacts = 0;
+        for step in 0..2000 {
+            dem.step();
+            let expected = overlapping_pairs(&dem);
+            assert_eq!(listed_contacts(&dem), expected, "floor {floor}, step {step}");
+            contacts += expected.len();
+        }
+        assert!(contacts > 20_000, "the cloud must collide ({contacts})");
+        eprintln!(
+            "skin floor {floor}: {contacts} contacts, {} builds",
+            dem.neighbor_stats().1
+        );
+        dem.neighbor_stats().1
+    };
+    let (floored, tied) = (run(0.25), run(0.0));
+    assert!(floored < tied, "{floored} builds with the floor, {tied} without");
 }

@@ -59,6 +59,17 @@ pub struct TimeStepSpec {
     pub density_scaling: Option<DensityScalingSpec>,
 }
 
+/// Neighbour-search settings: they change how often the pair lists are rebuilt, never
+/// which contacts exist.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Floor of the base Verlet skins as a fraction of the mean radius, in [0, 1]; 0
+    /// (default) ties them to the smallest particle (`DemConfig::skin_floor`).
+    #[serde(default)]
+    pub skin_floor: f64,
+}
+
 /// The fields every scenario kind has.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Common {
@@ -85,6 +96,9 @@ pub struct Common {
     /// Gravity (m/s²); none by default.
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
+    /// Neighbour search (`dem` only).
+    #[serde(default)]
+    pub neighbor: NeighborSpec,
 }
 
 impl Common {
@@ -134,6 +148,14 @@ impl Common {
         }
         if let Some(g) = self.gravity {
             finite_vector("gravity", &g)?;
+        }
+        let floor = self.neighbor.skin_floor;
+        non_negative("neighbor.skin_floor", floor)?;
+        if floor > 1.0 {
+            return Err(ScenarioError::invalid(
+                "neighbor.skin_floor",
+                format!("is a fraction of the mean radius and must be at most 1, got {floor}"),
+            ));
         }
         Ok(())
     }
@@ -186,7 +208,8 @@ impl Common {
             .with_gravity(self.gravity.map_or_else(Vector::zeros, Vector::from))
             .with_damping(self.damping)
             .with_friction(self.friction.particle)
-            .with_time_step(time_step);
+            .with_time_step(time_step)
+            .with_skin_floor(self.neighbor.skin_floor);
         if let Some(ds) = self.time_step.density_scaling {
             c = c.with_density_scaling(ds.target_dt);
         }

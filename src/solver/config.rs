@@ -33,7 +33,8 @@ pub struct DemConfig {
     /// is raised further instead of the whole system's step being lowered. Only the
     /// inertial mass is scaled, so gravity and mass balance stay physical.
     pub density_scaling: Option<f64>,
-    /// Verlet skin of each particle as a fraction of min(r, 2 r_min). Default 0.1.
+    /// Verlet skin of each particle as a fraction of min(r, 2 r_min), or with a
+    /// [`Self::skin_floor`] of its radius clamped to [floor × r̄, r̄]. Default 0.1.
     pub skin_fraction: f64,
     /// Steps a moving particle's skin should last at its speed when the lists are
     /// built: s_i = max(base, |v_i| dt × `skin_steps`), at most ten times the base skin.
@@ -42,6 +43,15 @@ pub struct DemConfig {
     /// off. Default 50.
     #[serde(default = "default_skin_steps")]
     pub skin_steps: f64,
+    /// Floor of the base skins as a fraction of the mean radius r̄ at each list build;
+    /// 0 (default) ties them to the smallest particle instead. With a floor, a
+    /// particle's base skin is `skin_fraction` × its radius clamped to [floor × r̄, r̄],
+    /// so that sub-micron fines stop forcing a rebuild every few steps: 0.25 made the
+    /// 30 MPa level of the scaled silica run 2.63× faster (`docs/benchmarks.md`). Only
+    /// the pair lists change, not a contact, but rebuilds reorder the particles, so runs
+    /// with and without it differ by round-off and then chaotically.
+    #[serde(default)]
+    pub skin_floor: f64,
     /// Fragment release time (s): the force between two fragments of the same parent
     /// ramps from 0 to its full value over this time after the breakage, which spreads
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
@@ -69,6 +79,7 @@ impl Default for DemConfig {
             density_scaling: None,
             skin_fraction: 0.1,
             skin_steps: default_skin_steps(),
+            skin_floor: 0.0,
             fragment_release_time: 0.0,
             energy_capped_release: false,
             spatial_sort: true,
@@ -129,6 +140,11 @@ impl DemConfig {
     /// Sets how many steps a moving particle's skin should last (0: no speed term).
     pub fn with_skin_steps(mut self, steps: f64) -> Self {
         self.skin_steps = steps;
+        self
+    }
+    /// Sets the floor of the base skins as a fraction of the mean radius (0: off).
+    pub fn with_skin_floor(mut self, floor: f64) -> Self {
+        self.skin_floor = floor;
         self
     }
 }

@@ -536,19 +536,27 @@ impl DemSolver {
             self.particles.permute(&order);
         }
         let p = &self.particles;
-        let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
-        // Large particles get a skin tied to the smallest one: small particles trigger
-        // rebuilds anyway, and a wide skin round a large sphere would list a crowd of
-        // small neighbours that it never touches. A fast particle's skin grows with its
-        // speed, so that the one fresh fragment in flight does not force a rebuild of
-        // every list every few steps.
+        // The base skins' range (see `DemConfig::skin_floor`). Without a floor, large
+        // particles get a skin tied to the smallest one: a wide skin round a large sphere
+        // would list a crowd of small neighbours that it never touches. With one, the
+        // fines no longer force a rebuild every few steps (at 30 MPa, 240 fragments of
+        // 1 µm and less made one build every 4.4 steps), and the mean radius caps the
+        // large. A fast particle's skin grows with its speed, so that the one fresh
+        // fragment in flight does not force a rebuild of every list every few steps.
+        let (lo, hi) = if self.config.skin_floor > 0.0 {
+            let r_mean = p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
+            (self.config.skin_floor * r_mean, r_mean)
+        } else {
+            let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
+            (0.0, 2.0 * r_min)
+        };
         let reach = self.config.skin_steps * self.dt;
         let skin: Vec<f64> = p
             .radius
             .iter()
             .zip(&p.velocity)
             .map(|(&r, v)| {
-                let base = self.config.skin_fraction * r.min(2.0 * r_min);
+                let base = self.config.skin_fraction * r.max(lo).min(hi);
                 (v.norm() * reach).max(base).min(MAX_SKIN_GROWTH * base)
             })
             .collect();
