@@ -316,7 +316,11 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
         for step in 0..2000 {
             dem.step();
             let expected = overlapping_pairs(&dem);
-            assert_eq!(listed_contacts(&dem), expected, "floor {floor}, step {step}");
+            assert_eq!(
+                listed_contacts(&dem),
+                expected,
+                "floor {floor}, step {step}"
+            );
             contacts += expected.len();
         }
         assert!(contacts > 20_000, "the cloud must collide ({contacts})");
@@ -327,5 +331,8 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
         dem.neighbor_stats().1
     };
     let (floored, tied) = (run(0.25), run(0.0));
-    assert!(floored < tied, "{floored} builds with the floor, {tied} without");
+    assert!(
+        floored < tied,
+        "{floored} builds with the floor, {tied} without"
+    );
 }
