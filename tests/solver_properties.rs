@@ -263,6 +263,22 @@ fn listed_contacts(dem: &DemSolver) -> Vec<(usize, usize)> {
     v
 }
 
+/// Steps a colliding cloud 2,000 times, asserting at every step that the pair list
+/// holds exactly the overlapping pairs, and returns the list builds it took.
+fn builds_listing_every_contact(mut dem: DemSolver, label: &str) -> usize {
+    let mut contacts = 0;
+    for step in 0..2000 {
+        dem.step();
+        let expected = overlapping_pairs(&dem);
+        assert_eq!(listed_contacts(&dem), expected, "{label}, step {step}");
+        contacts += expected.len();
+    }
+    assert!(contacts > 20_000, "the cloud must collide ({contacts})");
+    let builds = dem.neighbor_stats().1;
+    eprintln!("{label}: {contacts} contacts, {builds} builds");
+    builds
+}
+
 #[test]
 fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
     // A converging cloud with one particle in twenty shot through it at 30 m/s, forty
@@ -275,19 +291,7 @@ fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
             let v = Vector::new(30.0, -20.0, 10.0) * if i % 40 == 0 { 1.0 } else { -1.0 };
             dem.set_velocity(i, v);
         }
-        let mut contacts = 0;
-        for step in 0..2000 {
-            dem.step();
-            let expected = overlapping_pairs(&dem);
-            assert_eq!(listed_contacts(&dem), expected, "step {step}");
-            contacts += expected.len();
-        }
-        assert!(contacts > 20_000, "the cloud must collide ({contacts})");
-        eprintln!(
-            "skin_steps {skin_steps}: {contacts} contacts, {} builds",
-            dem.neighbor_stats().1
-        );
-        dem.neighbor_stats().1
+        builds_listing_every_contact(dem, &format!("skin_steps {skin_steps}"))
     };
     let (adaptive, fixed) = (run(50.0), run(0.0));
     assert!(
@@ -312,23 +316,7 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
         for i in (0..400).step_by(10) {
             dem.particles_mut().radius[i] = 2e-5;
         }
-        let mut contacts = 0;
-        for step in 0..2000 {
-            dem.step();
-            let expected = overlapping_pairs(&dem);
-            assert_eq!(
-                listed_contacts(&dem),
-                expected,
-                "floor {floor}, step {step}"
-            );
-            contacts += expected.len();
-        }
-        assert!(contacts > 20_000, "the cloud must collide ({contacts})");
-        eprintln!(
-            "skin floor {floor}: {contacts} contacts, {} builds",
-            dem.neighbor_stats().1
-        );
-        dem.neighbor_stats().1
+        builds_listing_every_contact(dem, &format!("skin floor {floor}"))
     };
     let (floored, tied) = (run(0.25), run(0.0));
     assert!(

@@ -306,7 +306,7 @@ impl DemSolver {
         let p = &mut self.particles;
         let dt2 = self.dt * self.dt;
         for (i, load) in self.load.iter().enumerate() {
-            let omega2_dt2 = 2.0 * load.stiffness / (p.mass[i] * p.mass_scale[i]) * dt2;
+            let omega2_dt2 = 2.0 * load.stiffness / p.inertial_mass(i) * dt2;
             if omega2_dt2 > 4.0 {
                 p.mass_scale[i] *= omega2_dt2;
                 self.inertia_raises += 1;
