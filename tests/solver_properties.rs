@@ -324,3 +324,34 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
         "{floored} builds with the floor, {tied} without"
     );
 }
+
+/// A fine caught in a grain's wall contact can lie wholly inside the wall, and is then
+/// buried, not escaped: a 1 mm-radius grain pressed 10 µm into the floor (the overlap a
+/// 60 N wall contact at 30 MPa gives) with a 0.5 µm fragment 2 µm below the floor's
+/// surface, under the grain. A sphere wholly beyond the floor that touches nothing
+/// inside has left the cell, and the error names it.
+#[test]
+fn a_fine_inside_a_grains_wall_contact_is_buried_and_a_lone_sphere_has_escaped() {
+    let floor = || {
+        Wall::new(WallShape::Plane {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        })
+    };
+    let (r, fine) = (1e-3, 0.5e-6);
+    let mut dem = DemSolver::new(vec![quartz()], DemConfig::default());
+    dem.add_wall(floor());
+    dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, r - 10e-6), r, 0));
+    dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, -2e-6), fine, 0));
+    assert!(floor()
+        .shape
+        .has_escaped(&dem.particles().position[1], fine));
+    assert_eq!(dem.check_contained(), Ok(1));
+
+    dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
+    let message = dem.check_contained().unwrap_err();
+    assert!(
+        message.starts_with("particle 2 (id 2, r = 5.000e-7 m) has left the cell through wall 0"),
+        "{message}"
+    );
+}

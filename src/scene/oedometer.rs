@@ -58,6 +58,11 @@ pub struct Stage {
     /// density scaling its contacts alone were past the limit (`dem` only).
     #[serde(default)]
     pub inertia_raises: u64,
+    /// The most particles found buried in a wall at one containment check of the level:
+    /// fines wholly beyond a wall's surface, held there inside a larger neighbour's wall
+    /// contact (see [`DemSolver::check_contained`]; `dem` only, 0 for rapier).
+    #[serde(default)]
+    pub buried_in_walls: usize,
     /// Wall-clock time since the start of loading (s).
     pub wall_time: f64,
     /// Fractal dimension of the grading (eq. 9), once it can be fitted.
@@ -421,13 +426,17 @@ pub(super) fn write_rows(
 /// The progress line of a level: σ, e, particle count and the estimated time left (s).
 pub(super) fn print_progress(stage: &Stage, left: f64) {
     eprintln!(
-        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}  {} passes, {}  elapsed {:.0} s, ~{:.0} s left",
+        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}{}  {} passes, {}  elapsed {:.0} s, ~{:.0} s left",
         stage.vertical_stress / 1e6,
         stage.voids_ratio,
         stage.particles,
         stage.breakages,
         stage.time_step,
         stage.deepest_wall_overlap,
+        match stage.buried_in_walls {
+            0 => String::new(),
+            n => format!(" ({n} buried)"),
+        },
         stage.passes,
         if stage.converged { "settled" } else { "NOT settled" },
         stage.wall_time,
@@ -462,6 +471,8 @@ pub(super) struct Held {
     pub(super) time_step_reductions: u64,
     /// Times a particle's inertia was raised for the same reason (`dem` only).
     pub(super) inertia_raises: u64,
+    /// Most particles buried in a wall at one containment check (`dem` only).
+    pub(super) buried_in_walls: usize,
 }
 
 /// When a level counts as held, and how it reports.
@@ -502,6 +513,7 @@ fn hold_level(
     let mut broke_since_report = 0;
     let first_step = dem.steps();
     let mut deepest = 0.0_f64;
+    let mut buried = 0;
     let reductions_before = dem.time_step_reductions();
     let raises_before = dem.inertia_raises();
     let converged = loop {
@@ -512,7 +524,7 @@ fn hold_level(
         dem.enforce_stability().map_err(SceneError::Unstable)?;
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
-            dem.check_contained().map_err(SceneError::Unstable)?;
+            buried = buried.max(dem.check_contained().map_err(SceneError::Unstable)?);
         }
         // The budget is checked after a due pass has run, never instead of it, so that
         // a level loaded in several `advance` calls follows the uninterrupted one.
@@ -548,6 +560,7 @@ fn hold_level(
         deepest_wall_overlap: deepest,
         time_step_reductions: dem.time_step_reductions() - reductions_before,
         inertia_raises: dem.inertia_raises() - raises_before,
+        buried_in_walls: buried,
     })
 }
 
@@ -590,6 +603,7 @@ pub(super) fn stage_of(
         deepest_wall_overlap: held.deepest_wall_overlap,
         time_step_reductions: held.time_step_reductions,
         inertia_raises: held.inertia_raises,
+        buried_in_walls: held.buried_in_walls,
         wall_time,
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,

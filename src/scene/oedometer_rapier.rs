@@ -214,6 +214,7 @@ fn hold_level(
                 deepest_wall_overlap: deepest,
                 time_step_reductions: reductions,
                 inertia_raises: 0,
+                buried_in_walls: 0,
             });
         }
     }

@@ -351,22 +351,40 @@ impl DemSolver {
         self.particles.check_finite(self.time)
     }
 
-    /// The first particle that lies wholly beyond a wall (it has left its container;
-    /// see [`WallShape::has_escaped`](crate::WallShape::has_escaped)), as a readable
-    /// message.
-    pub fn check_contained(&self) -> Result<(), String> {
+    /// Checks that every particle is in its container and returns how many are buried
+    /// in a wall, or the first that has left it, as a readable message.
+    ///
+    /// A sphere wholly beyond a wall's surface ([`WallShape::has_escaped`]) is *buried*
+    /// if it still overlaps a particle that is not wholly beyond that wall. That is what
+    /// soft contacts do with fines: a 2 mm grain pressed on the cylinder at 30 MPa
+    /// overlaps it by about 10 µm, so a sub-micron fragment caught in that contact sits
+    /// inside both, held by its own contacts with the grain and the solid wall. A sphere
+    /// wholly beyond a wall that touches nothing on the inside has escaped. The test for
+    /// a neighbour is a pass over all particles, made only for the rare sphere wholly
+    /// beyond a wall, so that it does not depend on the pair lists being current.
+    ///
+    /// [`WallShape::has_escaped`]: crate::WallShape::has_escaped
+    pub fn check_contained(&self) -> Result<usize, String> {
         let p = &self.particles;
+        let mut buried = 0;
         for (w, wall) in self.walls.iter().enumerate() {
-            if let Some(i) =
-                (0..p.len()).find(|&i| wall.shape.has_escaped(&p.position[i], p.radius[i]))
-            {
-                return Err(format!(
-                    "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} at t = {:.6e} s",
-                    i, p.id[i], p.radius[i], self.time
-                ));
+            let beyond = |i: usize| wall.shape.has_escaped(&p.position[i], p.radius[i]);
+            for i in (0..p.len()).filter(|&i| beyond(i)) {
+                let held = (0..p.len()).any(|j| {
+                    j != i
+                        && !beyond(j)
+                        && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
+                });
+                if !held {
+                    return Err(format!(
+                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} at t = {:.6e} s: it lies wholly beyond the wall and touches no particle inside",
+                        i, p.id[i], p.radius[i], self.time
+                    ));
+                }
+                buried += 1;
             }
         }
-        Ok(())
+        Ok(buried)
     }
 
     /// The stability limit of the contacts of the last force evaluation (s): 2/ω_max,

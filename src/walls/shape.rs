@@ -125,8 +125,10 @@ impl WallShape {
     /// surface, on the side where particles never are: behind a plane, behind the face
     /// of a platen, outside a cylinder. Every wall is solid on that side and pushes a
     /// centre that is merely past its surface back (a deep contact, as a tiny fragment
-    /// squeezed against the wall by a large grain makes); a sphere wholly inside the wall
-    /// has left its container.
+    /// squeezed against the wall by a large grain makes). A sphere wholly inside the wall
+    /// has either left its container or been buried there by a larger neighbour's wall
+    /// contact; [`DemSolver::check_contained`](crate::DemSolver::check_contained) tells
+    /// the two apart.
     pub fn has_escaped(&self, x: &Vector, r: f64) -> bool {
         match *self {
             WallShape::Plane { point, normal } => (x - point).dot(&normal) < -r,
