@@ -420,3 +420,54 @@ fn a_contact_stiffening_past_the_limit_is_caught_at_the_next_step() {
     assert!(scaled.particles().mass_scale[0] > 4.0);
     assert!(drift < 1e-9, "{drift:e}");
 }
+
+/// Raising a particle's inertia never adds momentum or energy. A 1 mm grain at 1 m/s
+/// hits a resting 1 µm fine, with the step at the grain's Rayleigh time and density
+/// scaling to it, so the fine's contact stiffens past the limit mid-collision and its
+/// inertia is raised. Without damping, the total momentum (inertial masses) is conserved
+/// to round-off through the raise, and once the two have separated the kinetic energy
+/// exceeds the initial one by no more than velocity Verlet's error for a contact this
+/// short: the raise puts ω dt at 1, so the collision lasts 4 steps, which leaves
+/// 1.2e-4 (17 steps at a tenth of the step: 1.8e-6). Keeping the fine's velocity at
+/// the raise instead changed the momentum by 3e-2 and left 7.2e-2 more energy.
+#[test]
+fn an_inertia_raise_adds_neither_momentum_nor_energy() {
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let (r, fine) = (1e-3, 1e-6);
+    let t_r = rayleigh_time(r, &quartz, 1.0);
+    let config = DemConfig::default()
+        .with_friction(0.0)
+        .with_time_step(TimeStep::Safety(1.0))
+        .with_density_scaling(t_r);
+    let mut dem = DemSolver::new(vec![quartz], config);
+    let mut grain = Sphere::at_rest(Vector::new(-r - 1e-7, 0.0, 0.0), r, 0);
+    grain.velocity = Vector::new(1.0, 0.0, 0.0);
+    dem.add_particle(grain);
+    dem.add_particle(Sphere::at_rest(Vector::new(fine, 0.0, 0.0), fine, 0));
+    dem.prepare();
+    let p0 = dem.particles().momentum().x;
+    let e0 = dem.particles().kinetic_energy() + dem.contact_energy();
+    let (mut worst_p, mut worst_e) = (0.0_f64, f64::NEG_INFINITY);
+    while dem.particles().position[1].x - dem.particles().position[0].x < r + 10.0 * fine {
+        dem.step();
+        dem.check_finite().unwrap();
+        let p = dem.particles();
+        worst_p = worst_p.max((p.momentum().x / p0 - 1.0).abs());
+        worst_e = worst_e.max((p.kinetic_energy() + dem.contact_energy()) / e0 - 1.0);
+        assert!(dem.steps() < 100_000, "the fine never separated");
+    }
+    assert_eq!(dem.contact_energy(), 0.0);
+    let excess = dem.particles().kinetic_energy() / e0 - 1.0;
+    eprintln!(
+        "{} inertia raises to a fine mass scale of {:.3e}; momentum error {worst_p:.2e}, energy after {excess:.2e} (at worst {worst_e:.2e} during the contact), fine at {:.3} m/s",
+        dem.inertia_raises(),
+        dem.particles().mass_scale[1],
+        dem.particles().velocity[1].x
+    );
+    assert!(
+        dem.inertia_raises() > 0,
+        "test setup: the limit must be crossed"
+    );
+    assert!(worst_p < 1e-12, "momentum changed by {worst_p:e}");
+    assert!(excess < 1e-3, "energy rose by {excess:e}");
+}

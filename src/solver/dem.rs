@@ -302,6 +302,14 @@ impl DemSolver {
     /// Raises the inertial mass of every particle with 2 Σk / m > (2/dt)² so that
     /// 2 Σk / m = 1/dt², then re-measures the limit. Only inertia changes: weight, the
     /// mass balance and the stresses of a static packing are untouched.
+    ///
+    /// The particle keeps its linear and angular momentum, so its velocities fall by the
+    /// factor its inertia rises and its kinetic energy by the same factor: a raise can
+    /// only dissipate. Keeping the velocity instead would multiply the momentum, and
+    /// the raise comes right after the half kick that the stiff contact gave with the
+    /// old inertia. A 0.24 µm fine in the 24 MPa burst of `silica_sand_scaled.json` was
+    /// kicked to 42 m/s that way, with 7e8 times its mass, and ploughed 2 mm through the
+    /// packing into the base (`docs/results.md`).
     fn raise_stiff_inertia(&mut self) {
         let p = &mut self.particles;
         let dt2 = self.dt * self.dt;
@@ -309,6 +317,8 @@ impl DemSolver {
             let omega2_dt2 = 2.0 * load.stiffness / p.inertial_mass(i) * dt2;
             if omega2_dt2 > 4.0 {
                 p.mass_scale[i] *= omega2_dt2;
+                p.velocity[i] /= omega2_dt2;
+                p.angular_velocity[i] /= omega2_dt2;
                 self.inertia_raises += 1;
             }
         }
