@@ -351,7 +351,9 @@ fn a_fine_inside_a_grains_wall_contact_is_buried_and_a_lone_sphere_has_escaped()
     dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
     let message = dem.check_contained().unwrap_err();
     assert!(
-        message.starts_with("particle 2 (id 2, r = 5.000e-7 m) has left the cell through wall 0"),
+        message.starts_with(
+            "particle 2 (id 2, r = 5.000e-7 m) has left the cell through wall 0 (a plane)"
+        ),
         "{message}"
     );
 }

@@ -387,8 +387,8 @@ impl DemSolver {
                 });
                 if !held {
                     return Err(format!(
-                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} at t = {:.6e} s: it lies wholly beyond the wall and touches no particle inside",
-                        i, p.id[i], p.radius[i], self.time
+                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall and touches no particle inside",
+                        i, p.id[i], p.radius[i], wall.shape.kind(), self.time
                     ));
                 }
                 buried += 1;
