@@ -35,7 +35,7 @@ pub fn density_scale_for(target_dt: f64, safety: f64, r: f64, material: &Materia
 
 /// The stability limit 2/ω_max (s) of particles whose contacts have summed stiffness
 /// `k_sum` (N/m, one value per particle in store order), with ω_max² bounded by
-/// max_i 2 k_sum[i] / m_i (Gershgorin on M⁻¹K; exact for an isolated pair of equal
+/// max_i 2 `k_sum[i]` / m_i (Gershgorin on M⁻¹K; exact for an isolated pair of equal
 /// spheres), m_i the inertial mass. Infinite without contacts.
 pub fn contact_stability_limit(
     k_sum: impl IntoIterator<Item = f64>,
