@@ -332,18 +332,15 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
 /// inside has left the cell, and the error names it.
 #[test]
 fn a_fine_inside_a_grains_wall_contact_is_buried_and_a_lone_sphere_has_escaped() {
-    let floor = || {
-        Wall::new(WallShape::Plane {
-            point: Vector::zeros(),
-            normal: Vector::z(),
-        })
-    };
     let (r, fine) = (1e-3, 0.5e-6);
     let mut dem = DemSolver::new(vec![quartz()], DemConfig::default());
-    dem.add_wall(floor());
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
     dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, r - 10e-6), r, 0));
     dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, -2e-6), fine, 0));
-    assert!(floor()
+    assert!(dem.walls()[0]
         .shape
         .has_escaped(&dem.particles().position[1], fine));
     assert_eq!(dem.check_contained(), Ok(1));
