@@ -2,10 +2,12 @@
 //! rebuilt only when some particle has moved farther than its skin; particle–wall
 //! candidate lists are rebuilt with them.
 
+mod blocks;
 pub mod hgrid;
 mod verlet;
 mod wall_list;
 
+pub use blocks::{PairBlocks, BLOCK_PARTICLES};
 pub use hgrid::SearchStats;
 pub use verlet::PairList;
 pub use wall_list::WallList;

@@ -6,8 +6,13 @@
 //! list stays exact (the LIGGGHTS criterion, generalised to unequal skins).
 
 use super::hgrid::{self, SearchStats};
+use super::PairBlocks;
 use crate::math::Vector;
+use crate::solver::parallel::any_index;
 use serde::{Deserialize, Serialize};
+
+/// Particles per parallel work item of the staleness test.
+const STALE_CHUNK: usize = 4096;
 
 /// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -24,6 +29,10 @@ pub struct PairList {
     skin: Vec<f64>,
     stats: SearchStats,
     builds: usize,
+    /// The list cut into blocks, made on first use after a build (derived data: not
+    /// saved, remade after a resume).
+    #[serde(skip)]
+    blocks: PairBlocks,
 }
 
 impl PairList {
@@ -31,7 +40,7 @@ impl PairList {
     /// growing (radius expansion), or the particle set has changed size.
     pub fn is_stale(&self, position: &[Vector], radius: &[f64]) -> bool {
         position.len() != self.reference.len()
-            || (0..position.len()).any(|i| {
+            || any_index(position.len(), STALE_CHUNK, |i| {
                 let growth = radius[i] - self.reference_radius[i];
                 let budget = self.skin[i] - growth.max(0.0);
                 budget < 0.0 || (position[i] - self.reference[i]).norm_squared() > budget * budget
@@ -69,6 +78,19 @@ impl PairList {
         self.skin.clear();
         self.skin.extend_from_slice(skin);
         self.builds += 1;
+        self.blocks = PairBlocks::default();
+    }
+
+    /// Makes the list's blocks (see [`PairBlocks`]) if the list has changed since.
+    pub fn update_blocks(&mut self, n_particles: usize) {
+        if !self.blocks.matches(self.pairs.len(), n_particles) {
+            self.blocks = PairBlocks::build(&self.pairs, n_particles);
+        }
+    }
+
+    /// The list's blocks as of the last [`Self::update_blocks`].
+    pub fn blocks(&self) -> &PairBlocks {
+        &self.blocks
     }
 
     /// Number of candidate pairs.

@@ -6,8 +6,8 @@
 //! uses, so results compare directly. Spheres need no orientation, only angular velocity.
 
 use super::config::DemConfig;
-use super::parallel::zip_chunks;
-use super::timestep::{contact_stability_limit, density_scale_for, rayleigh_time, TimeStep};
+use super::parallel::{for_each_task, max_index, zip_chunks};
+use super::timestep::{density_scale_for, limit_of_omega2, rayleigh_time, TimeStep};
 use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
@@ -20,8 +20,9 @@ use serde::{Deserialize, Serialize};
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 512;
 /// Below this many candidate pairs a step is too short for fork–join to pay off (620
-/// grains: 2 threads ran at 0.54× of one), so the fused serial path is used.
-const PARALLEL_MIN_PAIRS: usize = 16_384;
+/// grains: 2 threads ran at 0.54× of one), so the pairs are taken in one block. The
+/// choice depends on the list only, never on the number of threads.
+const BLOCKED_MIN_PAIRS: usize = 16_384;
 /// Particles per parallel work item.
 const PARTICLE_CHUNK: usize = 1024;
 /// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
@@ -299,6 +300,15 @@ impl DemSolver {
         }
     }
 
+    /// The stability limit of the loads just evaluated (s), as
+    /// [`super::timestep::contact_stability_limit`], particles in parallel.
+    fn contact_limit(&self) -> f64 {
+        let (p, load) = (&self.particles, &self.load);
+        limit_of_omega2(max_index(load.len(), PARTICLE_CHUNK, |i| {
+            2.0 * load[i].stiffness / p.inertial_mass(i)
+        }))
+    }
+
     /// Raises the inertial mass of every particle with 2 Σk / m > (2/dt)² so that
     /// 2 Σk / m = 1/dt², then re-measures the limit. Only inertia changes: weight, the
     /// mass balance and the stresses of a static packing are untouched.
@@ -322,8 +332,7 @@ impl DemSolver {
                 self.inertia_raises += 1;
             }
         }
-        self.stability_limit =
-            contact_stability_limit(self.load.iter().map(|l| l.stiffness), &self.particles);
+        self.stability_limit = self.contact_limit();
     }
 
     /// Advances the system by one time step.
@@ -653,9 +662,8 @@ impl DemSolver {
     /// Evaluates every contact force, then each particle's load and each wall's force.
     fn compute_forces(&mut self) {
         self.compute_wall_forces();
-        if parallel_pool() && self.list.len() >= PARALLEL_MIN_PAIRS {
-            self.compute_pair_forces();
-            self.scatter_loads();
+        if self.list.len() >= BLOCKED_MIN_PAIRS {
+            self.compute_blocked();
         } else {
             self.compute_and_scatter();
         }
@@ -665,32 +673,8 @@ impl DemSolver {
         for (&[_, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
             self.walls[w as usize].force -= s.force;
         }
-        self.stability_limit =
-            contact_stability_limit(self.load.iter().map(|l| l.stiffness), &self.particles);
+        self.stability_limit = self.contact_limit();
         self.forces_valid = true;
-    }
-
-    /// Pair forces in parallel chunks; the loads are gathered afterwards.
-    fn compute_pair_forces(&mut self) {
-        // The outputs are moved out for the loop so that the kernel can borrow the rest
-        // of the solver (O(1), no copy).
-        let mut states = std::mem::take(&mut self.pair_state);
-        let mut history = std::mem::take(&mut self.list.history);
-        let ctx = self.pair_context();
-        let pairs = &self.list.pairs;
-        zip_chunks(
-            &mut states,
-            &mut history,
-            PAIR_CHUNK,
-            PAIR_CHUNK,
-            |first, states, history| {
-                for (k, state) in states.iter_mut().enumerate() {
-                    ctx.update(state, pairs[first + k], history.get_mut(k));
-                }
-            },
-        );
-        self.pair_state = states;
-        self.list.history = history;
     }
 
     fn pair_context(&self) -> PairContext<'_> {
@@ -707,24 +691,63 @@ impl DemSolver {
         }
     }
 
-    /// Adds the stored pair and wall forces to the particles, in pair order: the same
-    /// additions in the same order as the fused single-threaded path, so both give
-    /// identical bits. A sequential pass over the states, cheap next to the kernels.
-    fn scatter_loads(&mut self) {
-        let p = &self.particles;
-        gravity_loads(&mut self.load, &p.mass, self.config.gravity);
-        for (&pair, state) in self.list.pairs.iter().zip(&self.pair_state) {
+    /// The pair forces block by block (see [`crate::neighbor::PairBlocks`]), blocks in
+    /// parallel: each block evaluates its pairs and adds them to the loads it owns at
+    /// once; the second halves of the pairs that cross into a later block are added
+    /// afterwards, in pair order. Every sum has a fixed order, whatever the threads.
+    fn compute_blocked(&mut self) {
+        // The outputs are moved out for the loop so that the kernel can borrow the rest
+        // of the solver (O(1), no copy).
+        let mut states = std::mem::take(&mut self.pair_state);
+        let mut history = std::mem::take(&mut self.list.history);
+        let mut load = std::mem::take(&mut self.load);
+        load.resize(self.particles.len(), Load::default());
+        self.list.update_blocks(self.particles.len());
+        let blocks = self.list.blocks();
+        let ctx = self.pair_context();
+        let (pairs, g) = (&self.list.pairs, self.config.gravity);
+        let tasks = block_tasks(blocks, &mut load, pairs, &mut states, &mut history);
+        for_each_task(tasks, |task| {
+            let BlockTask {
+                particles,
+                load,
+                pairs,
+                states,
+                history,
+            } = task;
+            let p = ctx.p;
+            for (l, &m) in load.iter_mut().zip(&p.mass[particles.clone()]) {
+                *l = Load {
+                    force: g * m,
+                    ..Load::default()
+                };
+            }
+            for (k, (&pair, state)) in pairs.iter().zip(states.iter_mut()).enumerate() {
+                ctx.update(state, pair, history.get_mut(k));
+                if state.overlap > 0.0 {
+                    let [i, j] = pair.map(|x| x as usize);
+                    load[i - particles.start].add_pair(state, p.radius[i], true);
+                    if j < particles.end {
+                        load[j - particles.start].add_pair(state, p.radius[j], false);
+                    }
+                }
+            }
+        });
+        for k in blocks.crossing() {
+            let state = &states[k];
             if state.overlap > 0.0 {
-                let [i, j] = pair.map(|x| x as usize);
-                self.load[i].add_pair(state, p.radius[i], true);
-                self.load[j].add_pair(state, p.radius[j], false);
+                let j = pairs[k][1] as usize;
+                load[j].add_pair(state, self.particles.radius[j], false);
             }
         }
+        self.pair_state = states;
+        self.list.history = history;
+        self.load = load;
         self.add_wall_loads();
     }
 
-    /// The single-threaded path: each pair's force is added to both particles as soon
-    /// as it is computed, which avoids re-reading the pair states.
+    /// The one-block path: each pair's force is added to both particles as soon as it
+    /// is computed.
     fn compute_and_scatter(&mut self) {
         let mut states = std::mem::take(&mut self.pair_state);
         let mut history = std::mem::take(&mut self.list.history);
@@ -784,17 +807,48 @@ fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
     }));
 }
 
-/// Whether force evaluation should take the parallel path.
-#[inline]
-fn parallel_pool() -> bool {
-    #[cfg(feature = "parallel")]
-    {
-        rayon::current_num_threads() > 1
+/// One block of the blocked force loop: the loads of its particles, and its pairs with
+/// their states and tangential histories (the histories empty without friction).
+struct BlockTask<'a> {
+    particles: std::ops::Range<usize>,
+    load: &'a mut [Load],
+    pairs: &'a [[u32; 2]],
+    states: &'a mut [PairState],
+    history: &'a mut [Vector],
+}
+
+/// Cuts the loads, pairs, pair states and histories into the blocks' disjoint pieces.
+fn block_tasks<'a>(
+    blocks: &crate::neighbor::PairBlocks,
+    mut load: &'a mut [Load],
+    pairs: &'a [[u32; 2]],
+    mut states: &'a mut [PairState],
+    mut history: &'a mut [Vector],
+) -> Vec<BlockTask<'a>> {
+    let with_history = !history.is_empty();
+    let mut tasks = Vec::with_capacity(blocks.len());
+    for b in 0..blocks.len() {
+        let (particles, range) = blocks.block(b);
+        let (l, rest) = std::mem::take(&mut load).split_at_mut(particles.len());
+        load = rest;
+        let (s, rest) = std::mem::take(&mut states).split_at_mut(range.len());
+        states = rest;
+        let h = if with_history {
+            let (h, rest) = std::mem::take(&mut history).split_at_mut(range.len());
+            history = rest;
+            h
+        } else {
+            &mut []
+        };
+        tasks.push(BlockTask {
+            particles,
+            load: l,
+            pairs: &pairs[range],
+            states: s,
+            history: h,
+        });
     }
-    #[cfg(not(feature = "parallel"))]
-    {
-        false
-    }
+    tasks
 }
 
 impl Load {
@@ -839,7 +893,7 @@ struct PairContext<'a> {
 impl PairContext<'_> {
     /// Re-evaluates a candidate pair into `state`. Most candidates stay apart from step
     /// to step; their state is then left untouched, which halves the memory traffic.
-    #[inline]
+    #[inline(always)]
     fn update(&self, state: &mut PairState, pair: [u32; 2], xi: Option<&mut Vector>) {
         match self.evaluate(pair, xi) {
             Some(s) => *state = s,
@@ -850,7 +904,7 @@ impl PairContext<'_> {
 
     /// The force between the two particles of a candidate pair, `None` when apart. Apart,
     /// the tangential history is cleared: it lives exactly as long as the contact.
-    #[inline]
+    #[inline(always)]
     fn evaluate(&self, [i, j]: [u32; 2], xi: Option<&mut Vector>) -> Option<PairState> {
         let p = self.p;
         let (i, j) = (i as usize, j as usize);
@@ -1076,5 +1130,72 @@ impl ContactSource for DemSolver {
                 force: s.force,
             });
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact_law::Damping;
+
+    /// A cubic lattice of touching, spinning, moving spheres: every face neighbour in
+    /// contact, with friction, so that both force paths have work and history to do.
+    fn lattice(side: usize) -> DemSolver {
+        let quartz = Material::new(28e9, 0.25, 2650.0);
+        let config = DemConfig::default()
+            .with_friction(0.5)
+            .with_damping(Damping::Viscous { restitution: 0.7 });
+        let mut dem = DemSolver::new(vec![quartz], config);
+        for k in 0..side * side * side {
+            let (i, j, l) = (k % side, (k / side) % side, k / (side * side));
+            let x = Vector::new(i as f64, j as f64, l as f64) * 1.99e-3;
+            let wobble = ((k * 7919) % 101) as f64 / 101.0 - 0.5;
+            dem.add_particle(Sphere {
+                velocity: Vector::new(wobble, -wobble, 0.5 * wobble),
+                angular_velocity: Vector::new(30.0 * wobble, 10.0, -20.0 * wobble),
+                ..Sphere::at_rest(x, 1e-3, 0)
+            });
+        }
+        dem.prepare();
+        dem
+    }
+
+    #[test]
+    fn blocked_and_one_block_forces_agree_to_round_off() {
+        let dem = lattice(20);
+        assert!(dem.list.len() >= BLOCKED_MIN_PAIRS, "{}", dem.list.len());
+        let (mut blocked, mut single) = (dem.clone(), dem.clone());
+        blocked.compute_blocked();
+        single.compute_and_scatter();
+        let crossing_contacts = blocked
+            .list
+            .blocks()
+            .crossing()
+            .filter(|&k| blocked.pair_state[k].overlap > 0.0)
+            .count();
+        assert!(
+            crossing_contacts > 100,
+            "{crossing_contacts} contacts cross blocks"
+        );
+        let scale = single
+            .load
+            .iter()
+            .map(|l| l.force.norm())
+            .fold(0.0, f64::max);
+        let torque_scale = single
+            .load
+            .iter()
+            .map(|l| l.torque.norm())
+            .fold(0.0, f64::max);
+        assert!(scale > 0.0 && torque_scale > 0.0);
+        for (a, b) in blocked.load.iter().zip(&single.load) {
+            assert!((a.force - b.force).norm() <= 1e-12 * scale, "{a:?} {b:?}");
+            assert!(
+                (a.torque - b.torque).norm() <= 1e-12 * torque_scale,
+                "{a:?} {b:?}"
+            );
+            assert!((a.stiffness - b.stiffness).abs() <= 1e-12 * b.stiffness.max(1.0));
+        }
+        assert_eq!(blocked.list.history, single.list.history);
     }
 }

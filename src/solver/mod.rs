@@ -2,7 +2,7 @@
 
 mod config;
 mod dem;
-mod parallel;
+pub(crate) mod parallel;
 pub mod timestep;
 
 pub use config::DemConfig;

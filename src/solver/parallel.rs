@@ -38,3 +38,71 @@ where
         }
     }
 }
+
+/// Calls `f` on every task, on rayon's pool with the `parallel` feature. The tasks must
+/// write only what they own, so that the order in which they run changes nothing.
+pub fn for_each_task<T, F>(tasks: Vec<T>, f: F)
+where
+    T: Send,
+    F: Fn(T) + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        tasks.into_par_iter().for_each(f);
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        tasks.into_iter().for_each(f);
+    }
+}
+
+/// Whether `f(i)` holds for any i in 0..n, tested in chunks of `chunk` in parallel.
+pub fn any_index<F>(n: usize, chunk: usize, f: F) -> bool
+where
+    F: Fn(usize) -> bool + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        if n <= chunk {
+            return (0..n).any(f);
+        }
+        (0..n.div_ceil(chunk))
+            .into_par_iter()
+            .any(|c| (c * chunk..((c + 1) * chunk).min(n)).any(&f))
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        let _ = chunk;
+        (0..n).any(f)
+    }
+}
+
+/// The largest `f(i)` over i in 0..n (0 if none is larger), in chunks of `chunk` in
+/// parallel. A maximum is exact, so the result does not depend on the chunking.
+pub fn max_index<F>(n: usize, chunk: usize, f: F) -> f64
+where
+    F: Fn(usize) -> f64 + Sync + Send,
+{
+    let chunk_max = |c: usize| {
+        (c * chunk..((c + 1) * chunk).min(n))
+            .map(&f)
+            .fold(0.0, f64::max)
+    };
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        if n <= chunk {
+            return chunk_max(0);
+        }
+        (0..n.div_ceil(chunk))
+            .into_par_iter()
+            .map(chunk_max)
+            .reduce(|| 0.0, f64::max)
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..n.div_ceil(chunk)).map(chunk_max).fold(0.0, f64::max)
+    }
+}

@@ -46,6 +46,12 @@ pub fn contact_stability_limit(
         .enumerate()
         .map(|(i, k)| 2.0 * k / particles.inertial_mass(i))
         .fold(0.0, f64::max);
+    limit_of_omega2(omega2)
+}
+
+/// The stability limit 2/ω_max (s) of the largest contact frequency squared `omega2`
+/// (1/s²): infinite when nothing is in contact.
+pub fn limit_of_omega2(omega2: f64) -> f64 {
     if omega2 > 0.0 {
         2.0 / omega2.sqrt()
     } else {

@@ -1,0 +1,103 @@
+//! The pair list cut into blocks of consecutive particles, so that the force loop can
+//! run blocks in parallel and still add every particle's forces into its load in a
+//! fixed order.
+//!
+//! Why blocks: a block owns the loads of its particles. Its pairs are those whose first
+//! particle is in it; a pair whose second particle is in it too is scattered to both
+//! loads at once, while the load stays in cache. Only the pairs that reach into a later
+//! block leave their second half for a short pass afterwards. Particles are in Morton
+//! order, so those are few. The blocks do not depend on the number of threads, so
+//! neither do the sums.
+
+/// Particles per block. Fixed, so that the order of every sum is the same for any
+/// number of threads; small enough for 20,000 particles to make ten blocks.
+pub const BLOCK_PARTICLES: usize = 2048;
+
+/// The blocks of a pair list sorted by first particle.
+#[derive(Clone, Debug, Default)]
+pub struct PairBlocks {
+    /// Block b's pairs are `pair_start[b]..pair_start[b + 1]`.
+    pair_start: Vec<usize>,
+    /// The pairs whose second particle lies in a later block than the first, ascending.
+    crossing: Vec<u32>,
+    n_particles: usize,
+}
+
+impl PairBlocks {
+    /// The blocks of `pairs` (each (i, j) with i < j, sorted) over `n_particles`.
+    pub fn build(pairs: &[[u32; 2]], n_particles: usize) -> Self {
+        let n_blocks = n_particles.div_ceil(BLOCK_PARTICLES);
+        let pair_start = (0..=n_blocks)
+            .map(|b| pairs.partition_point(|&[i, _]| (i as usize) < b * BLOCK_PARTICLES))
+            .collect();
+        let crossing = (0..pairs.len() as u32)
+            .filter(|&k| {
+                let [i, j] = pairs[k as usize];
+                i as usize / BLOCK_PARTICLES != j as usize / BLOCK_PARTICLES
+            })
+            .collect();
+        Self {
+            pair_start,
+            crossing,
+            n_particles,
+        }
+    }
+
+    /// Whether these are the blocks of a list of `n_pairs` pairs over `n_particles`.
+    pub fn matches(&self, n_pairs: usize, n_particles: usize) -> bool {
+        self.n_particles == n_particles && self.pair_start.last() == Some(&n_pairs)
+    }
+
+    /// Number of blocks.
+    pub fn len(&self) -> usize {
+        self.pair_start.len().saturating_sub(1)
+    }
+
+    /// Whether there are no blocks (no particles).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Block b's particles and pairs, as index ranges.
+    pub fn block(&self, b: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let first = b * BLOCK_PARTICLES;
+        let particles = first..(first + BLOCK_PARTICLES).min(self.n_particles);
+        (particles, self.pair_start[b]..self.pair_start[b + 1])
+    }
+
+    /// The pairs that reach from one block into a later one, ascending.
+    pub fn crossing(&self) -> impl Iterator<Item = usize> + '_ {
+        self.crossing.iter().map(|&k| k as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_pair_is_in_the_block_of_its_first_particle() {
+        let b = BLOCK_PARTICLES as u32;
+        let pairs = [
+            [0, 1],
+            [0, b],
+            [3, 4],
+            [b, b + 1],
+            [b + 2, 2 * b],
+            [2 * b, 2 * b + 1],
+        ];
+        let blocks = PairBlocks::build(&pairs, 2 * BLOCK_PARTICLES + 5);
+        assert!(blocks.matches(pairs.len(), 2 * BLOCK_PARTICLES + 5));
+        assert_eq!(blocks.len(), 3);
+        assert_eq!(blocks.block(0), (0..BLOCK_PARTICLES, 0..3));
+        assert_eq!(
+            blocks.block(1),
+            (BLOCK_PARTICLES..2 * BLOCK_PARTICLES, 3..5)
+        );
+        assert_eq!(
+            blocks.block(2),
+            (2 * BLOCK_PARTICLES..2 * BLOCK_PARTICLES + 5, 5..6)
+        );
+        assert_eq!(blocks.crossing().collect::<Vec<_>>(), [1, 4]);
+    }
+}
