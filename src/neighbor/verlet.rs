@@ -11,8 +11,9 @@ use crate::math::Vector;
 use crate::solver::parallel::any_index;
 use serde::{Deserialize, Serialize};
 
-/// Particles per parallel work item of the staleness test.
-const STALE_CHUNK: usize = 4096;
+/// Particles per parallel work item of the staleness test: below two of these, waking
+/// a second thread every step costs more than it saves.
+const STALE_CHUNK: usize = 8192;
 
 /// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

@@ -17,14 +17,23 @@ use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
 
-/// Pairs per parallel work item.
-const PAIR_CHUNK: usize = 512;
+/// Particle–wall candidates per parallel work item.
+const WALL_CHUNK: usize = 512;
 /// Below this many candidate pairs a step is too short for fork–join to pay off (620
 /// grains: 2 threads ran at 0.54× of one), so the pairs are taken in one block. The
 /// choice depends on the list only, never on the number of threads.
 const BLOCKED_MIN_PAIRS: usize = 16_384;
-/// Particles per parallel work item.
+/// Particles per parallel work item of a kick or a drift.
 const PARTICLE_CHUNK: usize = 1024;
+/// Below this many particles a kick or a drift runs as one work item: each particle
+/// costs a few ns, and waking a second thread every step would cost more than it saves
+/// (2,200 particles ran slower on two threads than on one with chunks of 1,024).
+const SERIAL_BELOW: usize = 8192;
+/// The same for wall candidates, each as dear as a contact.
+const WALL_SERIAL_BELOW: usize = 1024;
+/// Particles per parallel work item of a reduction (one division each): below two of
+/// these, waking a second thread every step costs more than it saves.
+const REDUCE_CHUNK: usize = 8192;
 /// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
 /// in flight would list more candidates than the rebuilds it saves.
 const MAX_SKIN_GROWTH: f64 = 10.0;
@@ -304,7 +313,7 @@ impl DemSolver {
     /// [`super::timestep::contact_stability_limit`], particles in parallel.
     fn contact_limit(&self) -> f64 {
         let (p, load) = (&self.particles, &self.load);
-        limit_of_omega2(max_index(load.len(), PARTICLE_CHUNK, |i| {
+        limit_of_omega2(max_index(load.len(), REDUCE_CHUNK, |i| {
             2.0 * load[i].stiffness / p.inertial_mass(i)
         }))
     }
@@ -617,11 +626,12 @@ impl DemSolver {
         let alpha = self.config.damping.local_alpha();
         let p = &mut self.particles;
         let (mass, scale, radius, load) = (&p.mass, &p.mass_scale, &p.radius, &self.load);
+        let chunk = work_item(p.len(), SERIAL_BELOW, PARTICLE_CHUNK);
         zip_chunks(
             &mut p.velocity,
             &mut p.angular_velocity,
-            PARTICLE_CHUNK,
-            PARTICLE_CHUNK,
+            chunk,
+            chunk,
             |first, vel, ang| {
                 for (k, (v, w)) in vel.iter_mut().zip(ang.iter_mut()).enumerate() {
                     let i = first + k;
@@ -649,7 +659,7 @@ impl DemSolver {
         zip_chunks(
             &mut p.position,
             &mut [] as &mut [()],
-            PARTICLE_CHUNK,
+            work_item(velocity.len(), SERIAL_BELOW, PARTICLE_CHUNK),
             0,
             |first, pos, _| {
                 for (k, x) in pos.iter_mut().enumerate() {
@@ -781,11 +791,12 @@ impl DemSolver {
         let (walls, wall_moduli) = (&self.walls, &self.wall_moduli);
         let (law, dt) = (&self.law, self.dt);
         let entries = &self.walls_near.entries;
+        let chunk = work_item(entries.len(), WALL_SERIAL_BELOW, WALL_CHUNK);
         zip_chunks(
             &mut self.wall_state,
             &mut self.walls_near.history,
-            PAIR_CHUNK,
-            PAIR_CHUNK,
+            chunk,
+            chunk,
             |first, states, history| {
                 for (k, state) in states.iter_mut().enumerate() {
                     let [i, w] = entries[first + k].map(|x| x as usize);
@@ -794,6 +805,16 @@ impl DemSolver {
                 }
             },
         );
+    }
+}
+
+/// The work-item size for `n` independent items: all of them at once below
+/// `serial_below`, else `chunk`.
+fn work_item(n: usize, serial_below: usize, chunk: usize) -> usize {
+    if n < serial_below {
+        n.max(1)
+    } else {
+        chunk
     }
 }
 
