@@ -717,32 +717,7 @@ impl DemSolver {
         let ctx = self.pair_context();
         let (pairs, g) = (&self.list.pairs, self.config.gravity);
         let tasks = block_tasks(blocks, &mut load, pairs, &mut states, &mut history);
-        for_each_task(tasks, |task| {
-            let BlockTask {
-                particles,
-                load,
-                pairs,
-                states,
-                history,
-            } = task;
-            let p = ctx.p;
-            for (l, &m) in load.iter_mut().zip(&p.mass[particles.clone()]) {
-                *l = Load {
-                    force: g * m,
-                    ..Load::default()
-                };
-            }
-            for (k, (&pair, state)) in pairs.iter().zip(states.iter_mut()).enumerate() {
-                ctx.update(state, pair, history.get_mut(k));
-                if state.overlap > 0.0 {
-                    let [i, j] = pair.map(|x| x as usize);
-                    load[i - particles.start].add_pair(state, p.radius[i], true);
-                    if j < particles.end {
-                        load[j - particles.start].add_pair(state, p.radius[j], false);
-                    }
-                }
-            }
-        });
+        for_each_task(tasks, |task| force_block(&ctx, g, task));
         for k in blocks.crossing() {
             let state = &states[k];
             if state.overlap > 0.0 {
@@ -836,6 +811,35 @@ struct BlockTask<'a> {
     pairs: &'a [[u32; 2]],
     states: &'a mut [PairState],
     history: &'a mut [Vector],
+}
+
+/// One block's part of the blocked force loop: its particles' loads start from their
+/// weight, then each of its pairs is evaluated and added to the loads the block owns.
+fn force_block(ctx: &PairContext<'_>, g: Vector, task: BlockTask<'_>) {
+    let BlockTask {
+        particles,
+        load,
+        pairs,
+        states,
+        history,
+    } = task;
+    let p = ctx.p;
+    for (l, &m) in load.iter_mut().zip(&p.mass[particles.clone()]) {
+        *l = Load {
+            force: g * m,
+            ..Load::default()
+        };
+    }
+    for (k, (&pair, state)) in pairs.iter().zip(states.iter_mut()).enumerate() {
+        ctx.update(state, pair, history.get_mut(k));
+        if state.overlap > 0.0 {
+            let [i, j] = pair.map(|x| x as usize);
+            load[i - particles.start].add_pair(state, p.radius[i], true);
+            if j < particles.end {
+                load[j - particles.start].add_pair(state, p.radius[j], false);
+            }
+        }
+    }
 }
 
 /// Cuts the loads, pairs, pair states and histories into the blocks' disjoint pieces.
