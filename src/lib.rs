@@ -32,6 +32,7 @@ pub mod material;
 pub mod math;
 pub mod neighbor;
 pub mod packing;
+mod parallel;
 pub mod particles;
 #[cfg(feature = "rapier")]
 pub mod rapier;

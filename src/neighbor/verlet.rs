@@ -8,12 +8,8 @@
 use super::hgrid::{self, SearchStats};
 use super::PairBlocks;
 use crate::math::Vector;
-use crate::solver::parallel::any_index;
+use crate::parallel::{any_index, CHEAP_CHUNK};
 use serde::{Deserialize, Serialize};
-
-/// Particles per parallel work item of the staleness test: below two of these, waking
-/// a second thread every step costs more than it saves.
-const STALE_CHUNK: usize = 8192;
 
 /// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -41,7 +37,7 @@ impl PairList {
     /// growing (radius expansion), or the particle set has changed size.
     pub fn is_stale(&self, position: &[Vector], radius: &[f64]) -> bool {
         position.len() != self.reference.len()
-            || any_index(position.len(), STALE_CHUNK, |i| {
+            || any_index(position.len(), CHEAP_CHUNK, |i| {
                 let growth = radius[i] - self.reference_radius[i];
                 let budget = self.skin[i] - growth.max(0.0);
                 budget < 0.0 || (position[i] - self.reference[i]).norm_squared() > budget * budget

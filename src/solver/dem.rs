@@ -6,13 +6,15 @@
 //! uses, so results compare directly. Spheres need no orientation, only angular velocity.
 
 use super::config::DemConfig;
-use super::parallel::{for_each_task, max_index, zip_chunks};
-use super::timestep::{density_scale_for, limit_of_omega2, rayleigh_time, TimeStep};
+use super::timestep::{
+    contact_omega2, density_scale_for, limit_of_omega2, rayleigh_time, TimeStep,
+};
 use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
 use crate::neighbor::{PairList, SearchStats, WallList};
+use crate::parallel::{for_each_task, max_index, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
@@ -31,9 +33,6 @@ const PARTICLE_CHUNK: usize = 1024;
 const SERIAL_BELOW: usize = 8192;
 /// The same for wall candidates, each as dear as a contact.
 const WALL_SERIAL_BELOW: usize = 1024;
-/// Particles per parallel work item of a reduction (one division each): below two of
-/// these, waking a second thread every step costs more than it saves.
-const REDUCE_CHUNK: usize = 8192;
 /// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
 /// in flight would list more candidates than the rebuilds it saves.
 const MAX_SKIN_GROWTH: f64 = 10.0;
@@ -313,8 +312,8 @@ impl DemSolver {
     /// [`super::timestep::contact_stability_limit`], particles in parallel.
     fn contact_limit(&self) -> f64 {
         let (p, load) = (&self.particles, &self.load);
-        limit_of_omega2(max_index(load.len(), REDUCE_CHUNK, |i| {
-            2.0 * load[i].stiffness / p.inertial_mass(i)
+        limit_of_omega2(max_index(load.len(), CHEAP_CHUNK, |i| {
+            contact_omega2(load[i].stiffness, p.inertial_mass(i))
         }))
     }
 
@@ -333,7 +332,7 @@ impl DemSolver {
         let p = &mut self.particles;
         let dt2 = self.dt * self.dt;
         for (i, load) in self.load.iter().enumerate() {
-            let omega2_dt2 = 2.0 * load.stiffness / p.inertial_mass(i) * dt2;
+            let omega2_dt2 = contact_omega2(load.stiffness, p.inertial_mass(i)) * dt2;
             if omega2_dt2 > 4.0 {
                 p.mass_scale[i] *= omega2_dt2;
                 p.velocity[i] /= omega2_dt2;
@@ -796,11 +795,7 @@ fn work_item(n: usize, serial_below: usize, chunk: usize) -> usize {
 /// Resets the loads to the weight of each particle (true mass times gravity).
 fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
     load.clear();
-    load.extend(mass.iter().map(|&m| Load {
-        force: g * m,
-        torque: Vector::zeros(),
-        stiffness: 0.0,
-    }));
+    load.extend(mass.iter().map(|&m| Load::weight(m, g)));
 }
 
 /// One block of the blocked force loop: the loads of its particles, and its pairs with
@@ -825,10 +820,7 @@ fn force_block(ctx: &PairContext<'_>, g: Vector, task: BlockTask<'_>) {
     } = task;
     let p = ctx.p;
     for (l, &m) in load.iter_mut().zip(&p.mass[particles.clone()]) {
-        *l = Load {
-            force: g * m,
-            ..Load::default()
-        };
+        *l = Load::weight(m, g);
     }
     for (k, (&pair, state)) in pairs.iter().zip(states.iter_mut()).enumerate() {
         ctx.update(state, pair, history.get_mut(k));
@@ -877,6 +869,15 @@ fn block_tasks<'a>(
 }
 
 impl Load {
+    /// The load of a particle of true mass `m` (kg) under gravity `g` (m/s²) alone.
+    #[inline]
+    fn weight(m: f64, g: Vector) -> Self {
+        Self {
+            force: g * m,
+            ..Self::default()
+        }
+    }
+
     /// Adds a pair's force (with the sign for the first or second particle) and moment.
     #[inline]
     fn add_pair(&mut self, s: &PairState, radius: f64, first: bool) {
@@ -918,6 +919,8 @@ struct PairContext<'a> {
 impl PairContext<'_> {
     /// Re-evaluates a candidate pair into `state`. Most candidates stay apart from step
     /// to step; their state is then left untouched, which halves the memory traffic.
+    /// Forced inline: called from the block closure it was not, and returning the
+    /// state through memory made the blocked loop 20 % slower.
     #[inline(always)]
     fn update(&self, state: &mut PairState, pair: [u32; 2], xi: Option<&mut Vector>) {
         match self.evaluate(pair, xi) {

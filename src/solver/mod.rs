@@ -2,7 +2,6 @@
 
 mod config;
 mod dem;
-pub(crate) mod parallel;
 pub mod timestep;
 
 pub use config::DemConfig;

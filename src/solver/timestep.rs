@@ -44,9 +44,16 @@ pub fn contact_stability_limit(
     let omega2 = k_sum
         .into_iter()
         .enumerate()
-        .map(|(i, k)| 2.0 * k / particles.inertial_mass(i))
+        .map(|(i, k)| contact_omega2(k, particles.inertial_mass(i)))
         .fold(0.0, f64::max);
     limit_of_omega2(omega2)
+}
+
+/// One particle's Gershgorin bound on ω² (1/s²): 2 `k_sum` / m, its contacts' summed
+/// normal stiffness `k_sum` (N/m) over its inertial mass `inertial_mass` (kg).
+#[inline]
+pub fn contact_omega2(k_sum: f64, inertial_mass: f64) -> f64 {
+    2.0 * k_sum / inertial_mass
 }
 
 /// The stability limit 2/ω_max (s) of the largest contact frequency squared `omega2`

@@ -39,6 +39,11 @@ where
     }
 }
 
+/// Items per work item of [`any_index`] and [`max_index`] over particles when each
+/// item costs a few ns (a comparison, a division): below two of these, waking a second
+/// thread every step costs more than it saves.
+pub const CHEAP_CHUNK: usize = 8192;
+
 /// Calls `f` on every task, on rayon's pool with the `parallel` feature. The tasks must
 /// write only what they own, so that the order in which they run changes nothing.
 pub fn for_each_task<T, F>(tasks: Vec<T>, f: F)
