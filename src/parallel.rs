@@ -111,3 +111,43 @@ where
         (0..n.div_ceil(chunk)).map(chunk_max).fold(0.0, f64::max)
     }
 }
+
+/// `f` over the ranges `0..chunk`, `chunk..2 chunk`, … covering 0..n, in parallel,
+/// with the results in range order whatever the thread count.
+pub fn map_chunks<T, F>(n: usize, chunk: usize, f: F) -> Vec<T>
+where
+    T: Send,
+    F: Fn(std::ops::Range<usize>) -> T + Sync + Send,
+{
+    let range = |c: usize| c * chunk..((c + 1) * chunk).min(n);
+    if n <= chunk {
+        return vec![f(0..n)];
+    }
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..n.div_ceil(chunk))
+            .into_par_iter()
+            .map(|c| f(range(c)))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..n.div_ceil(chunk)).map(|c| f(range(c))).collect()
+    }
+}
+
+/// Sorts `v`, in parallel above `serial_below` items. The items must be distinct, so
+/// that the sorted order, and with it every later sum, is the same for any thread count.
+pub fn sort_distinct<T: Ord + Send>(v: &mut [T], serial_below: usize) {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        if v.len() >= serial_below {
+            v.par_sort_unstable();
+            return;
+        }
+    }
+    let _ = serial_below;
+    v.sort_unstable();
+}

@@ -9,6 +9,7 @@
 
 use super::KeyHasher;
 use crate::math::Vector;
+use crate::parallel::{map_chunks, sort_distinct};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::hash::BuildHasherDefault;
@@ -54,9 +55,19 @@ fn cell_of(x: f64, cell: f64) -> i64 {
     t - ((t as f64) > q) as i64
 }
 
+/// Particles per work item of the pair query: enough that a work item outweighs waking
+/// a thread, few enough that two threads share a burst's 20,000 particles evenly.
+const QUERY_CHUNK: usize = 2048;
+
+/// Pairs per parallel sort below which one thread sorts.
+const SORT_SERIAL_BELOW: usize = 32_768;
+
 /// Finds every pair (i, j), i < j, with |x_i − x_j| < a_i + a_j, where `a` are search
 /// radii (m). Pairs are appended to `out` sorted by (i, j). `max_levels` limits the
 /// hierarchy (1 gives a single-level grid with cells of twice the largest radius).
+///
+/// The query runs in parallel over chunks of particles; each pair is found exactly once
+/// and the list is sorted, so it is the same for any thread count.
 pub fn find_pairs(
     position: &[Vector],
     search_radius: &[f64],
@@ -68,48 +79,133 @@ pub fn find_pairs(
     if n < 2 {
         return SearchStats::default();
     }
-    let (a_min, a_max) = search_radius
-        .iter()
-        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &a| {
-            (lo.min(a), hi.max(a))
-        });
-    let span = (a_max / a_min).log2().ceil().max(0.0) as usize + 1;
-    let n_levels = span.min(max_levels.max(1));
-    // The coarsest level must hold the largest sphere: with fewer levels than the size
-    // span, the finest cell grows accordingly.
-    let coarsest = 2.0 * a_max;
-    let c0 = coarsest / 2f64.powi(n_levels as i32 - 1);
-    let level_of = |a: f64| -> usize {
-        let l = ((2.0 * a / c0).log2().ceil()).max(0.0) as usize;
-        l.min(n_levels - 1)
+    let grid = Grid::build(position, search_radius, max_levels);
+    let parts = map_chunks(n, QUERY_CHUNK, |range| grid.query(range));
+    let mut stats = SearchStats {
+        levels: grid.levels.len(),
+        ..Default::default()
     };
-
-    let mut levels: Vec<Level> = (0..n_levels)
-        .map(|l| Level {
-            cell: c0 * 2f64.powi(l as i32),
-            max_radius: 0.0,
-            members: Vec::new(),
-            cells: CellMap::default(),
-        })
-        .collect();
-    let mut level_index = vec![0usize; n];
-    for i in 0..n {
-        let l = level_of(search_radius[i]);
-        level_index[i] = l;
-        levels[l].members.push(i as u32);
-        levels[l].max_radius = levels[l].max_radius.max(search_radius[i]);
+    out.reserve(parts.iter().map(|(pairs, _)| pairs.len()).sum());
+    for (pairs, tested) in parts {
+        out.extend_from_slice(&pairs);
+        stats.tested += tested;
     }
-    let mut keyed: Vec<(u64, u32)> = Vec::new();
-    for level in &mut levels {
-        let c = level.cell;
+    sort_distinct(out, SORT_SERIAL_BELOW);
+    stats.found = out.len();
+    stats
+}
+
+/// The levels of the grid over one set of spheres.
+struct Grid<'a> {
+    position: &'a [Vector],
+    search_radius: &'a [f64],
+    levels: Vec<Level>,
+    /// The level of each sphere.
+    level_index: Vec<usize>,
+}
+
+impl<'a> Grid<'a> {
+    fn build(position: &'a [Vector], search_radius: &'a [f64], max_levels: usize) -> Self {
+        let (a_min, a_max) = search_radius
+            .iter()
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &a| {
+                (lo.min(a), hi.max(a))
+            });
+        let span = (a_max / a_min).log2().ceil().max(0.0) as usize + 1;
+        let n_levels = span.min(max_levels.max(1));
+        // The coarsest level must hold the largest sphere: with fewer levels than the
+        // size span, the finest cell grows accordingly.
+        let coarsest = 2.0 * a_max;
+        let c0 = coarsest / 2f64.powi(n_levels as i32 - 1);
+        let level_of = |a: f64| -> usize {
+            let l = ((2.0 * a / c0).log2().ceil()).max(0.0) as usize;
+            l.min(n_levels - 1)
+        };
+
+        let mut levels: Vec<Level> = (0..n_levels)
+            .map(|l| Level {
+                cell: c0 * 2f64.powi(l as i32),
+                max_radius: 0.0,
+                members: Vec::new(),
+                cells: CellMap::default(),
+            })
+            .collect();
+        let mut level_index = vec![0usize; position.len()];
+        for (i, &a) in search_radius.iter().enumerate() {
+            let l = level_of(a);
+            level_index[i] = l;
+            levels[l].members.push(i as u32);
+            levels[l].max_radius = levels[l].max_radius.max(a);
+        }
+        let mut keyed: Vec<(u64, u32)> = Vec::new();
+        for level in &mut levels {
+            level.fill_cells(position, &mut keyed);
+        }
+        Grid {
+            position,
+            search_radius,
+            levels,
+            level_index,
+        }
+    }
+
+    /// The pairs found from the spheres of `range` (each pair is found from exactly one
+    /// of its spheres), in the order found, and the number of candidates tested.
+    fn query(&self, range: std::ops::Range<usize>) -> (Vec<[u32; 2]>, usize) {
+        let (position, search_radius) = (self.position, self.search_radius);
+        let mut found = Vec::new();
+        let mut tested = 0;
+        for i in range {
+            let (xi, ai) = (position[i], search_radius[i]);
+            let own = self.level_index[i];
+            for (l, level) in self.levels.iter().enumerate().skip(own) {
+                if level.members.is_empty() {
+                    continue;
+                }
+                let same_level = l == own;
+                let reach = ai + level.max_radius;
+                let c = level.cell;
+                let lo = xi.map(|x| cell_of(x - reach, c));
+                let hi = xi.map(|x| cell_of(x + reach, c));
+                for ix in lo.x..=hi.x {
+                    for iy in lo.y..=hi.y {
+                        for iz in lo.z..=hi.z {
+                            let Some(&(s, e)) = level.cells.get(&key(ix, iy, iz)) else {
+                                continue;
+                            };
+                            for &j in &level.members[s as usize..e as usize] {
+                                let j = j as usize;
+                                if same_level && j <= i {
+                                    continue;
+                                }
+                                tested += 1;
+                                let r = ai + search_radius[j];
+                                if (position[j] - xi).norm_squared() < r * r {
+                                    found.push([i.min(j) as u32, i.max(j) as u32]);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        (found, tested)
+    }
+}
+
+impl Level {
+    /// Sorts the level's members by cell and records each occupied cell's range.
+    /// `keyed` is scratch space.
+    fn fill_cells(&mut self, position: &[Vector], keyed: &mut Vec<(u64, u32)>) {
+        let c = self.cell;
         keyed.clear();
-        keyed.extend(level.members.iter().map(|&i| {
+        keyed.extend(self.members.iter().map(|&i| {
             let x = position[i as usize];
             (key(cell_of(x.x, c), cell_of(x.y, c), cell_of(x.z, c)), i)
         }));
         keyed.sort_unstable();
-        level.cells.reserve(keyed.len());
-        for (slot, &(_, i)) in level.members.iter_mut().zip(&keyed) {
+        self.cells.reserve(keyed.len());
+        for (slot, &(_, i)) in self.members.iter_mut().zip(keyed.iter()) {
             *slot = i;
         }
         let mut start = 0;
@@ -119,63 +215,10 @@ pub fn find_pairs(
             while end < keyed.len() && keyed[end].0 == kk {
                 end += 1;
             }
-            level.cells.insert(kk, (start as u32, end as u32));
+            self.cells.insert(kk, (start as u32, end as u32));
             start = end;
         }
     }
-
-    let mut stats = SearchStats {
-        levels: n_levels,
-        ..Default::default()
-    };
-    for i in 0..n {
-        let (xi, ai) = (position[i], search_radius[i]);
-        for level in &levels[level_index[i]..] {
-            if level.members.is_empty() {
-                continue;
-            }
-            let same_level = std::ptr::eq(level, &levels[level_index[i]]);
-            let reach = ai + level.max_radius;
-            let c = level.cell;
-            let lo = [
-                cell_of(xi.x - reach, c),
-                cell_of(xi.y - reach, c),
-                cell_of(xi.z - reach, c),
-            ];
-            let hi = [
-                cell_of(xi.x + reach, c),
-                cell_of(xi.y + reach, c),
-                cell_of(xi.z + reach, c),
-            ];
-            for ix in lo[0]..=hi[0] {
-                for iy in lo[1]..=hi[1] {
-                    for iz in lo[2]..=hi[2] {
-                        let Some(&(s, e)) = level.cells.get(&key(ix, iy, iz)) else {
-                            continue;
-                        };
-                        for &j in &level.members[s as usize..e as usize] {
-                            let j = j as usize;
-                            if same_level && j <= i {
-                                continue;
-                            }
-                            stats.tested += 1;
-                            let r = ai + search_radius[j];
-                            if (position[j] - xi).norm_squared() < r * r {
-                                out.push(if i < j {
-                                    [i as u32, j as u32]
-                                } else {
-                                    [j as u32, i as u32]
-                                });
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-    out.sort_unstable();
-    stats.found = out.len();
-    stats
 }
 
 #[cfg(test)]
@@ -195,19 +238,24 @@ mod tests {
         v
     }
 
-    #[test]
-    fn matches_brute_force_at_large_size_ratio() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let n = 1500;
-        let x: Vec<Vector> = (0..n)
+    /// `n` centres on both sides of every axis in a 10 mm box, with log-uniform radii
+    /// over `decades` decades from `smallest` (m).
+    fn cloud(seed: u64, n: usize, smallest: f64, decades: f64) -> (Vec<Vector>, Vec<f64>) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let x = (0..n)
             .map(|_| {
                 (Vector::new(rng.random(), rng.random(), rng.random()) - Vector::repeat(0.5)) * 0.01
             })
             .collect();
-        // Log-uniform radii over three decades, centres on both sides of every axis.
-        let a: Vec<f64> = (0..n)
-            .map(|_| 1e-6 * 10f64.powf(3.0 * rng.random::<f64>()))
+        let a = (0..n)
+            .map(|_| smallest * 10f64.powf(decades * rng.random::<f64>()))
             .collect();
+        (x, a)
+    }
+
+    #[test]
+    fn matches_brute_force_at_large_size_ratio() {
+        let (x, a) = cloud(7, 1500, 1e-6, 3.0);
         let expected = brute_force(&x, &a);
         for levels in [1, 3, 64] {
             let mut got = Vec::new();
@@ -215,5 +263,23 @@ mod tests {
             assert_eq!(got, expected, "levels = {levels}");
             assert_eq!(stats.found, expected.len());
         }
+    }
+
+    /// Several query chunks, so pairs found from a later chunk's sphere with a partner in
+    /// an earlier chunk (a coarser level) must land in their sorted place.
+    #[test]
+    fn chunked_query_matches_brute_force() {
+        let n = 3 * QUERY_CHUNK + 100;
+        let (x, a) = cloud(11, n, 1e-5, 2.0);
+        let expected = brute_force(&x, &a);
+        assert!(
+            expected.len() > n,
+            "too few pairs to test: {}",
+            expected.len()
+        );
+        let mut got = Vec::new();
+        let stats = find_pairs(&x, &a, usize::MAX, &mut got);
+        assert_eq!(got, expected);
+        assert!(stats.levels > 1 && stats.tested >= stats.found);
     }
 }

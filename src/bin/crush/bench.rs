@@ -13,11 +13,14 @@
 //!   thread each: rapier is built without its `parallel` feature);
 //! * `checkpoint` (with `--checkpoint DIR`): the next level of an oedometer run resumed
 //!   from its checkpoint, breakage passes included, for `--steps` steps — how fast a run
-//!   goes at the stage it has reached (late levels: many fragments, wide size ratios).
+//!   goes at the stage it has reached (late levels: many fragments, wide size ratios);
+//! * `grid` (with `--checkpoint DIR`): the hierarchical grid's pair search alone on that
+//!   checkpoint's spheres, median of 41 searches per thread count.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use rand::{Rng, SeedableRng};
+use rapier_crush::neighbor::hgrid;
 use rapier_crush::packing::{insert_random, CylinderRegion};
 use rapier_crush::{
     Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape,
@@ -141,6 +144,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &args.checkpoint {
+        if wants("grid") {
+            grid_searches(dir, &thread_counts)?;
+        }
         if wants("checkpoint") {
             for &t in &thread_counts {
                 let f = in_pool(t, || checkpoint_window(dir, args.steps, t))?;
@@ -693,6 +699,40 @@ fn checkpoint_window(dir: &std::path::Path, steps: u64, threads: usize) -> Resul
         f.steps as f64 / f.list_builds.max(1) as f64
     );
     Ok(f)
+}
+
+/// Pair searches timed per `grid` measurement; the median is reported.
+const GRID_SEARCHES: usize = 41;
+
+/// `grid`: the hierarchical grid's pair search alone (a list build's largest part) on
+/// the spheres of a checkpoint, with search radii of 1.1 r (the default skin), timed
+/// `GRID_SEARCHES` times per thread count. Prints the median and the fastest search.
+fn grid_searches(dir: &std::path::Path, thread_counts: &[usize]) -> Result<()> {
+    let run = rapier_crush::scene::OedometerRun::resume(dir)
+        .with_context(|| format!("resuming {}", dir.display()))?;
+    let p = run.solver().particles();
+    let search: Vec<f64> = p.radius.iter().map(|r| 1.1 * r).collect();
+    for &t in thread_counts {
+        let mut pairs = Vec::new();
+        let mut ms: Vec<f64> = in_pool(t, || {
+            Ok((0..GRID_SEARCHES)
+                .map(|_| {
+                    let start = Instant::now();
+                    hgrid::find_pairs(&p.position, &search, usize::MAX, &mut pairs);
+                    1e3 * start.elapsed().as_secs_f64()
+                })
+                .collect())
+        })?;
+        ms.sort_by(f64::total_cmp);
+        eprintln!(
+            "  grid: {} spheres, {} pairs, {t} thread(s): median {:.2} ms, fastest {:.2} ms",
+            p.len(),
+            pairs.len(),
+            ms[GRID_SEARCHES / 2],
+            ms[0]
+        );
+    }
+    Ok(())
 }
 
 /// `variants2k` / `variants20k`: `n` quartz grains (r = 0.5 mm) settled under gravity in
