@@ -229,3 +229,64 @@ fn resuming_without_a_checkpoint_names_the_file() {
     assert!(err.contains("checkpoint.cbor"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `crush run` leaves the scenario as run (with the `--seed` override) in the run
+/// directory, so `crush compare` still reads the directory once its checkpoint is gone.
+#[test]
+fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
+    let dir = std::env::temp_dir().join(format!("crush-scenario-as-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("small.json");
+    // Two levels are enough.
+    let small = SMALL.replace("2.0e6, \"max_platen", "1.0e6, \"max_platen");
+    std::fs::write(&file, &small).unwrap();
+    let run_dir = dir.join("run");
+    let crush = |args: &[&std::ffi::OsStr]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    crush(&[
+        "run".as_ref(),
+        file.as_os_str(),
+        "--out".as_ref(),
+        run_dir.as_os_str(),
+        "--seed".as_ref(),
+        "9".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ]);
+    let as_run = Scenario::from_file(&run_dir.join("scenario.json")).unwrap();
+    assert_eq!(as_run.common.seed, 9);
+    assert_eq!(as_run.name(), "small");
+    let original = Scenario::from_json(&small).unwrap();
+    assert_eq!(as_run.kind, original.kind);
+
+    std::fs::remove_file(run_dir.join("checkpoint.cbor")).unwrap();
+    let out = dir.join("compare");
+    crush(&[
+        "compare".as_ref(),
+        run_dir.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let summary: rapier_crush::scene::OedometerSummary =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let e_last = row[header.iter().position(|c| *c == "e_last").unwrap()];
+    assert_eq!(
+        e_last.parse::<f64>().unwrap(),
+        summary.stages.last().unwrap().voids_ratio
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -3,9 +3,10 @@
 //! settings that tell them apart, and overlaid plots, among them e against σ/q0, on
 //! which the paper's Fig. 9 says the curves of different q0 coincide.
 
-use anyhow::{ensure, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
-use rapier_crush::scene::{OedometerRun, Stage};
+use rapier_crush::scenario::{Kind, OedometerSetup, Scenario};
+use rapier_crush::scene::{OedometerRun, OedometerSummary, Stage};
 use rapier_crush::strength::{Distribution, NamedSizeLaw, SizeLaw};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// Options of `crush compare`.
 #[derive(Args)]
 pub struct CompareArgs {
-    /// Run directories (each holding checkpoint.cbor and summary.json).
+    /// Run directories (each holding scenario.json and summary.json, or a checkpoint).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
     /// Where to write compare.md, compare.csv and the plots.
@@ -63,9 +64,33 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// The scenario and the summary of a run directory: from `scenario.json` (written by
+/// `crush run`) and `summary.json` if the directory has them, else from its checkpoint.
+fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary)> {
+    let scenario = dir.join(crate::SCENARIO_AS_RUN);
+    if !scenario.exists() {
+        let run = OedometerRun::resume(dir)?;
+        return Ok((run.setup().clone(), run.summary().clone()));
+    }
+    let s = Scenario::from_file(&scenario)?;
+    let Kind::Oedometer(spec) = &s.kind else {
+        bail!(
+            "{} is a {} scenario, not an oedometer",
+            scenario.display(),
+            s.kind.name()
+        );
+    };
+    let setup = spec.setup(&s.common)?;
+    let path = dir.join("summary.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let summary =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    Ok((setup, summary))
+}
+
 fn read_row(dir: &Path) -> Result<Row> {
-    let run = OedometerRun::resume(dir).with_context(|| format!("reading {}", dir.display()))?;
-    let (setup, summary) = (run.setup(), run.summary());
+    let (setup, summary) = read_run(dir).with_context(|| format!("reading {}", dir.display()))?;
     ensure!(
         !summary.stages.is_empty(),
         "{}: no level recorded yet",

@@ -97,6 +97,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
             create_run_dir(&dir)?;
+            write_scenario_as_run(&file, &s, &dir)?;
             run_scenario(&s, &dir).with_context(|| format!("running {}", file.display()))?;
             println!("results in {}", dir.display());
             Ok(())
@@ -127,6 +128,29 @@ fn run(cli: Cli) -> Result<()> {
             bench::run(&args)
         }
     }
+}
+
+/// Name of the copy of the scenario, as run, in a run directory.
+pub const SCENARIO_AS_RUN: &str = "scenario.json";
+
+/// Writes the scenario file into the run directory with the name and seed it ran with,
+/// so that the directory alone says what was run (`crush compare` reads it) even after
+/// its checkpoint has been deleted.
+fn write_scenario_as_run(
+    file: &std::path::Path,
+    s: &Scenario,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    // `Scenario::from_file` has parsed this text already, so it is a JSON object.
+    let mut value: serde_json::Value = serde_json::from_str(&text)?;
+    if let Some(object) = value.as_object_mut() {
+        object.insert("name".into(), s.name().into());
+        object.insert("seed".into(), s.common.seed.into());
+    }
+    write_json(&dir.join(SCENARIO_AS_RUN), &value)?;
+    Ok(())
 }
 
 fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
