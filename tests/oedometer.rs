@@ -124,7 +124,7 @@ fn physics_of(
 }
 
 #[test]
-fn a_resumed_run_gives_the_results_of_an_uninterrupted_one() {
+fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
     use rapier_crush::scene::OedometerRun;
     let s = Scenario::from_json(SMALL).unwrap();
     let setup = s.oedometer_setup().unwrap();
@@ -175,6 +175,32 @@ fn a_resumed_run_gives_the_results_of_an_uninterrupted_one() {
     assert_eq!(csv(&whole), csv(&split));
     let rows = std::fs::read_to_string(split.join("compression.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1 + reference.stages.len());
+
+    // A run set up to stop at 1 MPa, finished, then extended to the reference's 2 MPa
+    // (`crush resume --max-stress-mpa`), is the reference run too.
+    let extended = base.join("extended");
+    std::fs::create_dir_all(&extended).unwrap();
+    let mut short_setup = setup.clone();
+    short_setup.loading.max_stress = 1.0e6;
+    let mut short = OedometerRun::prepare(
+        &short_setup,
+        s.common.dem_config(),
+        s.common.friction.wall,
+        s.common.seed,
+        false,
+    )
+    .unwrap();
+    assert!(short.run(&extended, None, false).unwrap().complete);
+    drop(short);
+    let mut resumed = OedometerRun::resume(&extended).unwrap();
+    assert!(
+        resumed.extend_to(0.5e6).is_err(),
+        "a lower maximum is refused"
+    );
+    resumed.extend_to(setup.loading.max_stress).unwrap();
+    assert!(!resumed.summary().complete);
+    let continued = resumed.run(&extended, None, false).unwrap().clone();
+    assert_eq!(physics_of(continued), physics_of(reference));
     std::fs::remove_dir_all(&base).ok();
 }
 

@@ -17,6 +17,14 @@ pub enum SceneError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A finished run cannot be extended as asked.
+    #[error("cannot extend the run to a max_stress of {max_stress_pa} Pa: {reason}")]
+    Extend {
+        /// The maximum stress asked for (Pa).
+        max_stress_pa: f64,
+        /// Why not.
+        reason: String,
+    },
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

@@ -241,6 +241,38 @@ impl OedometerRun {
         Ok(run)
     }
 
+    /// Raises the run's maximum stress to `max_stress` (Pa), so that resuming a run
+    /// that has reached its end loads it further: the levels above the old maximum
+    /// follow, in the scenario's increments, as if the run had been set up with the
+    /// new maximum. A run that unloads cannot be extended (its recorded levels already
+    /// go back down), nor can the maximum be lowered.
+    pub fn extend_to(&mut self, max_stress: f64) -> Result<(), SceneError> {
+        let loading = &mut self.setup.loading;
+        let refuse = |reason: String| SceneError::Extend {
+            max_stress_pa: max_stress,
+            reason,
+        };
+        if !max_stress.is_finite() {
+            return Err(refuse("it must be a finite stress".into()));
+        }
+        if loading.unload {
+            return Err(refuse(
+                "the run unloads after its maximum, so its levels cannot be continued upwards"
+                    .into(),
+            ));
+        }
+        if max_stress <= loading.max_stress {
+            return Err(refuse(format!(
+                "it must be above the run's max_stress of {} Pa",
+                loading.max_stress
+            )));
+        }
+        loading.max_stress = max_stress;
+        let all = targets(loading.increment, loading.max_stress, loading.unload);
+        self.summary.complete = self.summary.stages.len() >= all.len();
+        Ok(())
+    }
+
     /// Replaces the solver settings (time step, damping, density scaling, friction)
     /// for the levels still to load, keeping the packing and everything recorded, so
     /// that one prepared packing can be loaded under several protocols. The scenario's

@@ -51,6 +51,10 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Load on past the scenario's `loading.max_stress`, up to this stress (MPa):
+        /// continues a finished run.
+        #[arg(long)]
+        max_stress_mpa: Option<f64>,
     },
     /// Check a scenario without running it.
     Validate {
@@ -102,9 +106,16 @@ fn run(cli: Cli) -> Result<()> {
             println!("results in {}", dir.display());
             Ok(())
         }
-        Command::Resume { dir, threads } => {
+        Command::Resume {
+            dir,
+            threads,
+            max_stress_mpa,
+        } => {
             set_threads(threads)?;
             let mut run = OedometerRun::resume(&dir)?;
+            if let Some(mpa) = max_stress_mpa {
+                run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
+            }
             if run.summary().complete {
                 eprintln!("{} is already complete; nothing to resume", dir.display());
                 return Ok(());
