@@ -39,6 +39,11 @@ where
     }
 }
 
+/// The indices of chunk `c` of 0..n in chunks of `chunk`.
+fn chunk_range(c: usize, chunk: usize, n: usize) -> std::ops::Range<usize> {
+    c * chunk..((c + 1) * chunk).min(n)
+}
+
 /// Items per work item of [`any_index`] and [`max_index`] over particles when each
 /// item costs a few ns (a comparison, a division): below two of these, waking a second
 /// thread every step costs more than it saves.
@@ -75,7 +80,7 @@ where
         }
         (0..n.div_ceil(chunk))
             .into_par_iter()
-            .any(|c| (c * chunk..((c + 1) * chunk).min(n)).any(&f))
+            .any(|c| chunk_range(c, chunk, n).any(&f))
     }
     #[cfg(not(feature = "parallel"))]
     {
@@ -90,11 +95,7 @@ pub fn max_index<F>(n: usize, chunk: usize, f: F) -> f64
 where
     F: Fn(usize) -> f64 + Sync + Send,
 {
-    let chunk_max = |c: usize| {
-        (c * chunk..((c + 1) * chunk).min(n))
-            .map(&f)
-            .fold(0.0, f64::max)
-    };
+    let chunk_max = |c: usize| chunk_range(c, chunk, n).map(&f).fold(0.0, f64::max);
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
@@ -119,7 +120,7 @@ where
     T: Send,
     F: Fn(std::ops::Range<usize>) -> T + Sync + Send,
 {
-    let range = |c: usize| c * chunk..((c + 1) * chunk).min(n);
+    let range = |c: usize| chunk_range(c, chunk, n);
     if n <= chunk {
         return vec![f(0..n)];
     }

@@ -1,8 +1,9 @@
 //! A small crushing oedometer run end to end: the contract's files, conservation of
 //! mass, and a compression line that falls as grains break.
 
+use rapier_crush::scenario::OedometerSetup;
 use rapier_crush::scenario::Scenario;
-use rapier_crush::scene::run_oedometer;
+use rapier_crush::scene::{run_oedometer, OedometerRun};
 
 const SMALL: &str = r#"{
   "kind": "oedometer",
@@ -17,6 +18,31 @@ const SMALL: &str = r#"{
   "breakage": { "criterion": "octahedral_shear", "fragments": 2, "interval": 0.0005 },
   "loading": { "increment": 0.5e6, "max_stress": 2.0e6, "max_platen_speed": 0.1, "unload": false }
 }"#;
+
+/// The small scenario's run, prepared (radius expansion and seating) from `setup`.
+fn prepare(s: &Scenario, setup: &OedometerSetup) -> OedometerRun {
+    OedometerRun::prepare(
+        setup,
+        s.common.dem_config(),
+        s.common.friction.wall,
+        s.common.seed,
+        false,
+    )
+    .unwrap()
+}
+
+/// Runs the `crush` binary and asserts that it succeeded.
+fn crush(args: &[&std::ffi::OsStr]) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
 
 #[test]
 fn a_small_crushing_run_writes_the_contract_files() {
@@ -75,18 +101,13 @@ fn a_small_crushing_run_writes_the_contract_files() {
     // `crush compare` reads the run back: one row per directory, with the summary's
     // numbers and yield / q0.
     let out = dir.join("compare");
-    let status = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
-        .arg("compare")
-        .args([&dir, &dir])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    crush(&[
+        "compare".as_ref(),
+        dir.as_os_str(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
     let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
     let rows: Vec<Vec<&str>> = table
         .lines()
@@ -125,31 +146,19 @@ fn physics_of(
 
 #[test]
 fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
-    use rapier_crush::scene::OedometerRun;
     let s = Scenario::from_json(SMALL).unwrap();
     let setup = s.oedometer_setup().unwrap();
     let base = std::env::temp_dir().join(format!("crush-resume-{}", std::process::id()));
     let (whole, split) = (base.join("whole"), base.join("split"));
     std::fs::create_dir_all(&whole).unwrap();
     std::fs::create_dir_all(&split).unwrap();
-    let prepare = || {
-        OedometerRun::prepare(
-            &setup,
-            s.common.dem_config(),
-            s.common.friction.wall,
-            s.common.seed,
-            false,
-        )
-        .unwrap()
-    };
-
-    let mut uninterrupted = prepare();
+    let mut uninterrupted = prepare(&s, &setup);
     let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
     assert!(reference.complete);
 
     // Stop after two levels, as if killed, and leave a stray row of a level that never
     // reached its checkpoint; then continue from the directory alone.
-    let mut first = prepare();
+    let mut first = prepare(&s, &setup);
     first.run(&split, Some(2), false).unwrap();
     assert!(!first.summary().complete);
     drop(first);
@@ -182,14 +191,7 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
     std::fs::create_dir_all(&extended).unwrap();
     let mut short_setup = setup.clone();
     short_setup.loading.max_stress = 1.0e6;
-    let mut short = OedometerRun::prepare(
-        &short_setup,
-        s.common.dem_config(),
-        s.common.friction.wall,
-        s.common.seed,
-        false,
-    )
-    .unwrap();
+    let mut short = prepare(&s, &short_setup);
     assert!(short.run(&extended, None, false).unwrap().complete);
     drop(short);
     let mut resumed = OedometerRun::resume(&extended).unwrap();
@@ -208,21 +210,13 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
 fn a_level_advanced_step_by_step_follows_the_uninterrupted_one() {
     // `OedometerRun::advance` (used by `crush bench --checkpoint`) in one-step calls,
     // so that a call ends on every step a breakage pass falls due.
-    use rapier_crush::scene::OedometerRun;
     let s = Scenario::from_json(SMALL).unwrap();
     let setup = s.oedometer_setup().unwrap();
     let base = std::env::temp_dir().join(format!("crush-advance-{}", std::process::id()));
     let start = |name: &str| {
         let dir = base.join(name);
         std::fs::create_dir_all(&dir).unwrap();
-        let mut run = OedometerRun::prepare(
-            &setup,
-            s.common.dem_config(),
-            s.common.friction.wall,
-            s.common.seed,
-            false,
-        )
-        .unwrap();
+        let mut run = prepare(&s, &setup);
         run.run(&dir, Some(1), false).unwrap();
         run
     };
@@ -248,7 +242,7 @@ fn a_level_advanced_step_by_step_follows_the_uninterrupted_one() {
 fn resuming_without_a_checkpoint_names_the_file() {
     let dir = std::env::temp_dir().join(format!("crush-no-checkpoint-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let err = match rapier_crush::scene::OedometerRun::resume(&dir) {
+    let err = match OedometerRun::resume(&dir) {
         Err(e) => e.to_string(),
         Ok(_) => panic!("resumed from nothing"),
     };
@@ -267,17 +261,6 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let small = SMALL.replace("2.0e6, \"max_platen", "1.0e6, \"max_platen");
     std::fs::write(&file, &small).unwrap();
     let run_dir = dir.join("run");
-    let crush = |args: &[&std::ffi::OsStr]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    };
     crush(&[
         "run".as_ref(),
         file.as_os_str(),
