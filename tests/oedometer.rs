@@ -299,3 +299,85 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `crush ensemble` on two runs compared with themselves: every level's means are the
+/// runs' own means, every difference is exactly zero, and C_c is fitted over the range
+/// asked for. Fewer than two runs a side is refused, naming the options.
+#[test]
+fn an_ensemble_compared_with_itself_differs_by_nothing() {
+    let dir = std::env::temp_dir().join(format!("crush-ensemble-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("small.json");
+    // Three levels, 0.5–1.5 MPa, enough for a fit over a given range.
+    std::fs::write(
+        &file,
+        SMALL.replace("2.0e6, \"max_platen", "1.5e6, \"max_platen"),
+    )
+    .unwrap();
+    let runs: Vec<std::path::PathBuf> = ["9", "10"]
+        .iter()
+        .map(|seed| {
+            let out = dir.join(format!("seed{seed}"));
+            crush(&[
+                "run".as_ref(),
+                file.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+                "--seed".as_ref(),
+                seed.as_ref(),
+                "--threads".as_ref(),
+                "1".as_ref(),
+            ]);
+            out
+        })
+        .collect();
+    let report = dir.join("ensemble");
+    let mut args: Vec<&std::ffi::OsStr> = vec!["ensemble".as_ref(), "--reference".as_ref()];
+    args.extend(runs.iter().map(|r| r.as_os_str()));
+    args.push("--candidate".as_ref());
+    args.extend(runs.iter().map(|r| r.as_os_str()));
+    args.extend(["--fit-range-mpa", "0.5", "1.5", "--out"].map(std::ffi::OsStr::new));
+    args.push(report.as_os_str());
+    crush(&args);
+
+    let summaries: Vec<rapier_crush::scene::OedometerSummary> = runs
+        .iter()
+        .map(|r| {
+            serde_json::from_str(&std::fs::read_to_string(r.join("summary.json")).unwrap()).unwrap()
+        })
+        .collect();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("ensemble.json")).unwrap())
+            .unwrap();
+    let levels = json["comparison"]["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 3);
+    for (k, level) in levels.iter().enumerate() {
+        let mean = (summaries[0].stages[k].voids_ratio + summaries[1].stages[k].voids_ratio) / 2.0;
+        let e = &level["voids_ratio"];
+        assert_eq!(e["reference"]["mean"].as_f64().unwrap(), mean);
+        assert_eq!(e["candidate"]["count"].as_u64().unwrap(), 2);
+        assert_eq!(e["difference"]["delta"].as_f64().unwrap(), 0.0);
+    }
+    let cc = &json["comparison"]["compression_index"];
+    assert_eq!(cc["reference"]["count"].as_u64().unwrap(), 2);
+    assert_eq!(cc["difference"]["delta"].as_f64().unwrap(), 0.0);
+    assert_eq!(json["comparison"]["fit_range"][1].as_f64().unwrap(), 1.5e6);
+
+    let one = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args([
+            "ensemble".as_ref(),
+            "--reference".as_ref(),
+            runs[0].as_os_str(),
+        ])
+        .args([
+            "--candidate".as_ref(),
+            runs[0].as_os_str(),
+            runs[1].as_os_str(),
+        ])
+        .args(["--out".as_ref(), report.as_os_str()])
+        .output()
+        .unwrap();
+    assert!(!one.status.success());
+    assert!(String::from_utf8_lossy(&one.stderr).contains("at least two runs"));
+    std::fs::remove_dir_all(&dir).ok();
+}

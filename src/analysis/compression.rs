@@ -88,7 +88,6 @@ pub const YIELD_DEPARTURE: f64 = 0.01;
 /// (at least three levels; otherwise no slopes).
 pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
     let n = stress.len().min(e.len());
-    let logs: Vec<f64> = stress[..n].iter().map(|s| s.log10()).collect();
     let hertz: Vec<f64> = stress[..n].iter().map(|s| s.powf(2.0 / 3.0)).collect();
     let elastic = if n >= 4 {
         fit_line(&hertz[..3], &e[..3])
@@ -106,20 +105,27 @@ pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
         log_log_slope_r2: None,
     };
     let Some(k0) = yield_index else { return out };
-    let range: Vec<usize> = (k0 + 1..n).collect();
-    if range.len() >= 3 && range.iter().all(|&k| e[k] > 0.0) {
-        let x: Vec<f64> = range.iter().map(|&k| logs[k]).collect();
-        let ye: Vec<f64> = range.iter().map(|&k| e[k]).collect();
-        let yl: Vec<f64> = range.iter().map(|&k| e[k].log10()).collect();
-        if let (Some(a), Some(b)) = (fit_line(&x, &ye), fit_line(&x, &yl)) {
-            out.fit_range = Some([stress[k0 + 1], stress[n - 1]]);
-            out.compression_index = Some(-a.slope);
-            out.compression_index_r2 = Some(a.r_squared);
-            out.log_log_slope = Some(-b.slope);
-            out.log_log_slope_r2 = Some(b.r_squared);
-        }
+    if let Some((a, b)) = compression_slopes(&stress[k0 + 1..n], &e[k0 + 1..n]) {
+        out.fit_range = Some([stress[k0 + 1], stress[n - 1]]);
+        out.compression_index = Some(-a.slope);
+        out.compression_index_r2 = Some(a.r_squared);
+        out.log_log_slope = Some(-b.slope);
+        out.log_log_slope_r2 = Some(b.r_squared);
     }
     out
+}
+
+/// The fits of e and of log₁₀e on log₁₀σ through every given level (stresses in Pa):
+/// C_c is minus the first slope, the log–log slope minus the second. `None` with fewer
+/// than three levels or a voids ratio that is not positive.
+pub fn compression_slopes(stress: &[f64], e: &[f64]) -> Option<(LineFit, LineFit)> {
+    let n = stress.len().min(e.len());
+    if n < 3 || e[..n].iter().any(|&v| v <= 0.0) {
+        return None;
+    }
+    let x: Vec<f64> = stress[..n].iter().map(|s| s.log10()).collect();
+    let log_e: Vec<f64> = e[..n].iter().map(|v| v.log10()).collect();
+    fit_line(&x, &e[..n]).zip(fit_line(&x, &log_e))
 }
 
 #[cfg(test)]

@@ -1,12 +1,17 @@
 //! Analysis of what scenes produce: compression lines, grading curves and fractal
-//! dimensions, contact statistics by size.
+//! dimensions, contact statistics by size, and ensembles of runs compared across
+//! protocols.
 
 pub mod compression;
 pub mod contacts;
+pub mod ensemble;
 pub mod grading;
 
-pub use compression::{analyse_compression, fit_line, voids_ratio, CompressionAnalysis, LineFit};
+pub use compression::{
+    analyse_compression, compression_slopes, fit_line, voids_ratio, CompressionAnalysis, LineFit,
+};
 pub use contacts::{contact_statistics, ContactStatistics, RankContacts};
+pub use ensemble::{compare_ensembles, Compared, EnsembleComparison, Verdict};
 pub use grading::{
     fractal_dimension, percent_passing, size_ranks, standard_sieves, FractalFit, SizeRank,
 };

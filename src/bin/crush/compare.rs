@@ -66,7 +66,7 @@ fn write(path: &Path, text: &str) -> Result<()> {
 
 /// The scenario and the summary of a run directory: from `scenario.json` (written by
 /// `crush run`) and `summary.json` if the directory has them, else from its checkpoint.
-fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary)> {
+pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary)> {
     let scenario = dir.join(crate::SCENARIO_AS_RUN);
     if !scenario.exists() {
         let run = OedometerRun::resume(dir)?;

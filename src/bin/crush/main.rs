@@ -3,6 +3,7 @@
 mod accuracy;
 mod bench;
 mod compare;
+mod ensemble;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -69,6 +70,10 @@ enum Command {
     /// Oedometer runs side by side: a table of what each measured and overlaid plots
     /// (e–log σ, log e–log σ, e against σ/q0, D and same-size contacts against σ).
     Compare(compare::CompareArgs),
+    /// Does a protocol move the compression line? Two ensembles of runs of one scenario
+    /// (a strict reference and a candidate) compared level by level on e and on C_c over
+    /// one range, each with a Welch 95 % interval and a verdict against the tolerances.
+    Ensemble(ensemble::EnsembleArgs),
 }
 
 fn main() -> ExitCode {
@@ -134,6 +139,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Accuracy(args) => accuracy::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Ensemble(args) => ensemble::run(&args),
         Command::Bench(args) => {
             set_threads(args.threads)?;
             bench::run(&args)

@@ -1,0 +1,277 @@
+//! `crush ensemble`: does a faster protocol move the compression line? Two ensembles of
+//! oedometer runs of one scenario, a strict reference and a candidate (e.g. density
+//! scaling), compared level by level and on C_c over one common range, each difference
+//! with its Welch 95 % interval and a verdict against issue 4's tolerances (Δe ≤ 0.01
+//! at any level, ΔC_c ≤ 0.03); see `rapier_crush::analysis::ensemble`.
+
+use crate::compare::read_run;
+use anyhow::{ensure, Context, Result};
+use clap::Args;
+use rapier_crush::analysis::{compare_ensembles, Compared, EnsembleComparison, Verdict};
+use rapier_crush::io::write_json;
+use rapier_crush::scene::OedometerSummary;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Options of `crush ensemble`.
+#[derive(Args)]
+pub struct EnsembleArgs {
+    /// Run directories of the strict reference protocol (at least two).
+    #[arg(long, required = true, num_args = 1..)]
+    pub reference: Vec<PathBuf>,
+    /// Run directories of the candidate protocol (at least two).
+    #[arg(long, required = true, num_args = 1..)]
+    pub candidate: Vec<PathBuf>,
+    /// Stress range of the C_c fits (MPa, two values). Default: from the latest first
+    /// post-yield level of any run to the lowest last level of any run.
+    #[arg(long, num_args = 2, value_names = ["LO", "HI"])]
+    pub fit_range_mpa: Option<Vec<f64>>,
+    /// Largest allowed difference of mean voids ratios at any level.
+    #[arg(long, default_value_t = 0.01)]
+    pub voids_tolerance: f64,
+    /// Largest allowed difference of mean compression indices.
+    #[arg(long, default_value_t = 0.03)]
+    pub index_tolerance: f64,
+    /// Where to write ensemble.md and ensemble.json.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Compares the two ensembles and writes the report.
+pub fn run(args: &EnsembleArgs) -> Result<()> {
+    ensure!(
+        args.reference.len() >= 2 && args.candidate.len() >= 2,
+        "--reference and --candidate need at least two runs each (a difference of means needs a spread)"
+    );
+    ensure!(
+        args.voids_tolerance > 0.0 && args.index_tolerance > 0.0,
+        "--voids-tolerance and --index-tolerance must be positive"
+    );
+    let reference = read_all(&args.reference)?;
+    let candidate = read_all(&args.candidate)?;
+    let fit_range = match &args.fit_range_mpa {
+        Some(r) => {
+            ensure!(
+                r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] < r[1],
+                "--fit-range-mpa: need 0 < LO < HI, got {} {}",
+                r[0],
+                r[1]
+            );
+            [r[0] * 1e6, r[1] * 1e6]
+        }
+        None => default_fit_range(reference.iter().chain(&candidate))?,
+    };
+    let curves = |runs: &[OedometerSummary]| -> Vec<Vec<(f64, f64)>> {
+        runs.iter().map(loading_curve).collect()
+    };
+    let (ref_curves, cand_curves) = (curves(&reference), curves(&candidate));
+    let comparison = compare_ensembles(&slices(&ref_curves), &slices(&cand_curves), fit_range);
+    let report = markdown(&comparison, args);
+    print!("{report}");
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let path = args.out.join("ensemble.md");
+    std::fs::write(&path, &report).with_context(|| format!("writing {}", path.display()))?;
+    write_json(
+        &args.out.join("ensemble.json"),
+        &Report {
+            voids_tolerance: args.voids_tolerance,
+            index_tolerance: args.index_tolerance,
+            voids_verdict: voids_verdict(&comparison, args.voids_tolerance),
+            index_verdict: index_verdict(&comparison, args.index_tolerance),
+            comparison: &comparison,
+        },
+    )?;
+    Ok(())
+}
+
+/// `ensemble.json`: the comparison with the tolerances and the overall verdicts.
+#[derive(Serialize)]
+struct Report<'a> {
+    voids_tolerance: f64,
+    index_tolerance: f64,
+    /// The worst verdict on e over all levels.
+    voids_verdict: Verdict,
+    index_verdict: Verdict,
+    comparison: &'a EnsembleComparison,
+}
+
+fn voids_verdict(c: &EnsembleComparison, tolerance: f64) -> Verdict {
+    worst(c.levels.iter().map(|l| l.voids_ratio.verdict(tolerance)))
+}
+
+fn index_verdict(c: &EnsembleComparison, tolerance: f64) -> Verdict {
+    c.compression_index
+        .as_ref()
+        .map_or(Verdict::Undecided, |q| q.verdict(tolerance))
+}
+
+fn slices(curves: &[Vec<(f64, f64)>]) -> Vec<&[(f64, f64)]> {
+    curves.iter().map(Vec::as_slice).collect()
+}
+
+fn read_all(dirs: &[PathBuf]) -> Result<Vec<OedometerSummary>> {
+    dirs.iter()
+        .map(|d| {
+            let (_, summary) = read_run(d).with_context(|| format!("reading {}", d.display()))?;
+            ensure!(
+                !summary.stages.is_empty(),
+                "{}: no level recorded yet",
+                d.display()
+            );
+            Ok(summary)
+        })
+        .collect()
+}
+
+/// (target stress, e) of the loading branch: the levels up to the first decrease.
+fn loading_curve(s: &OedometerSummary) -> Vec<(f64, f64)> {
+    let mut last = f64::NEG_INFINITY;
+    s.stages
+        .iter()
+        .take_while(|st| {
+            let rising = st.target_stress > last;
+            last = st.target_stress;
+            rising
+        })
+        .map(|st| (st.target_stress, st.voids_ratio))
+        .collect()
+}
+
+fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Result<[f64; 2]> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for s in runs {
+        let start = s.compression.fit_range.map(|r| r[0]).with_context(|| {
+            "a run has no post-yield range yet; give --fit-range-mpa".to_string()
+        })?;
+        let end = loading_curve(s).last().map_or(f64::NEG_INFINITY, |p| p.0);
+        lo = lo.max(start);
+        hi = hi.min(end);
+    }
+    ensure!(
+        lo < hi,
+        "the runs share no post-yield range ({:.1}–{:.1} MPa); give --fit-range-mpa",
+        lo / 1e6,
+        hi / 1e6
+    );
+    Ok([lo, hi])
+}
+
+fn verdict_text(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Within => "within",
+        Verdict::Outside => "outside",
+        Verdict::Undecided => "undecided",
+    }
+}
+
+/// `mean ± sd (n)` of each side, `Δ ± half-width`, and the verdict and runs needed
+/// against `tolerance` when the quantity has one.
+fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
+    let side = |s: &rapier_crush::analysis::ensemble::Sample| {
+        format!("{:.digits$} ± {:.digits$} ({})", s.mean, s.std_dev, s.count)
+    };
+    let diff = c.difference.map_or_else(
+        || "–".into(),
+        |d| format!("{:+.digits$} ± {:.digits$}", d.delta, d.half_width),
+    );
+    let (verdict, needed) = match tolerance {
+        Some(t) => (
+            verdict_text(c.verdict(t)),
+            c.runs_needed(t)
+                .map_or_else(|| "–".into(), |n| n.to_string()),
+        ),
+        None => ("(no tolerance)", "–".into()),
+    };
+    format!(
+        "{} | {} | {diff} | {verdict} | {needed}",
+        side(&c.reference),
+        side(&c.candidate)
+    )
+}
+
+fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
+    let mut s = format!(
+        "Reference: {}\n\nCandidate: {}\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its Welch 95 % interval. \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\": runs per protocol that would decide it if the means and spreads stayed as measured.\n\n",
+        names(&args.reference),
+        names(&args.candidate)
+    );
+    let _ = writeln!(
+        s,
+        "| quantity | reference | candidate | Δ (95 %) | verdict (tolerance) | runs needed |\n|---|---|---|---|---|---|"
+    );
+    let [lo, hi] = c.fit_range;
+    for (name, q, tolerance) in [
+        ("C_c", &c.compression_index, Some(args.index_tolerance)),
+        ("log–log slope", &c.log_log_slope, None),
+    ] {
+        match q {
+            Some(q) => {
+                let _ = writeln!(
+                    s,
+                    "| {name}, {:.0}–{:.0} MPa | {} |",
+                    lo / 1e6,
+                    hi / 1e6,
+                    cells(q, tolerance, 3)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {name}, {:.0}–{:.0} MPa | no run covers the range | | | | |",
+                    lo / 1e6,
+                    hi / 1e6
+                );
+            }
+        }
+    }
+    for level in &c.levels {
+        let _ = writeln!(
+            s,
+            "| e at {:.0} MPa | {} |",
+            level.stress / 1e6,
+            cells(&level.voids_ratio, Some(args.voids_tolerance), 4)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nTolerances: Δe ≤ {} at every level, ΔC_c ≤ {}.\n\nOverall, e: {}; C_c: {}.",
+        args.voids_tolerance,
+        args.index_tolerance,
+        verdict_text(worst(
+            c.levels
+                .iter()
+                .map(|l| l.voids_ratio.verdict(args.voids_tolerance))
+        )),
+        c.compression_index
+            .as_ref()
+            .map_or("undecided", |q| verdict_text(
+                q.verdict(args.index_tolerance)
+            ))
+    );
+    s
+}
+
+/// Outside if any is, else undecided if any is or there are none, else within.
+fn worst(mut verdicts: impl Iterator<Item = Verdict>) -> Verdict {
+    let Some(first) = verdicts.next() else {
+        return Verdict::Undecided;
+    };
+    verdicts.fold(first, |acc, v| match (acc, v) {
+        (Verdict::Outside, _) | (_, Verdict::Outside) => Verdict::Outside,
+        (Verdict::Undecided, _) | (_, Verdict::Undecided) => Verdict::Undecided,
+        _ => Verdict::Within,
+    })
+}
+
+fn names(dirs: &[PathBuf]) -> String {
+    dirs.iter()
+        .map(|d: &PathBuf| {
+            Path::new(d)
+                .file_name()
+                .map_or_else(|| d.display().to_string(), |n| n.to_string_lossy().into())
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
