@@ -73,6 +73,8 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join("ensemble.md");
     std::fs::write(&path, &report).with_context(|| format!("writing {}", path.display()))?;
+    #[cfg(feature = "plot")]
+    plots(&comparison, args)?;
     write_json(
         &args.out.join("ensemble.json"),
         &Report {
@@ -158,6 +160,16 @@ fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Re
     Ok([lo, hi])
 }
 
+/// A stress in Pa as MPa, without decimals when it is a whole number of MPa.
+fn mpa(pa: f64) -> String {
+    let v = pa / 1e6;
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{v:.0}")
+    } else {
+        format!("{v}")
+    }
+}
+
 fn verdict_text(v: Verdict) -> &'static str {
     match v {
         Verdict::Within => "within",
@@ -210,18 +222,19 @@ fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
             Some(q) => {
                 let _ = writeln!(
                     s,
-                    "| {name}, {:.0}–{:.0} MPa | {} |",
-                    lo / 1e6,
-                    hi / 1e6,
+                    "| {name}, {}–{} MPa | {} |",
+                    mpa(lo),
+                    mpa(hi),
                     cells(q, tolerance, 3)
                 );
             }
             None => {
                 let _ = writeln!(
                     s,
-                    "| {name}, {:.0}–{:.0} MPa | no run covers the range | | | | |",
-                    lo / 1e6,
-                    hi / 1e6
+                    "| {name}, {}–{} MPa | no run reaches {} MPa with three levels in the range | | | | |",
+                    mpa(lo),
+                    mpa(hi),
+                    mpa(hi)
                 );
             }
         }
@@ -229,8 +242,8 @@ fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
     for level in &c.levels {
         let _ = writeln!(
             s,
-            "| e at {:.0} MPa | {} |",
-            level.stress / 1e6,
+            "| e at {} MPa | {} |",
+            mpa(level.stress),
             cells(&level.voids_ratio, Some(args.voids_tolerance), 4)
         );
     }
@@ -274,4 +287,75 @@ fn names(dirs: &[PathBuf]) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// `ensemble_e_log_sigma.svg`: each ensemble's mean e with its 95 % interval of the
+/// mean; `ensemble_difference.svg`: Δ mean e with its Welch interval between the
+/// tolerance lines, the picture of "at any level within 0.01".
+#[cfg(feature = "plot")]
+fn plots(c: &EnsembleComparison, args: &EnsembleArgs) -> Result<()> {
+    use rapier_crush::analysis::ensemble::{t_quantile_975, Sample};
+    use rapier_crush::io::{Plot, Series};
+    let line =
+        |label: &str,
+         f: &dyn Fn(&rapier_crush::analysis::ensemble::LevelComparison) -> Option<f64>| {
+            Series {
+                label: label.into(),
+                points: c
+                    .levels
+                    .iter()
+                    .filter_map(|l| f(l).map(|y| (l.stress / 1e6, y)))
+                    .collect(),
+            }
+        };
+    // Half-width of the 95 % interval of one ensemble's mean.
+    let half = |s: &Sample| {
+        (s.count > 1)
+            .then(|| t_quantile_975((s.count - 1) as f64) * s.std_dev / (s.count as f64).sqrt())
+    };
+    let means = Plot {
+        title: "Mean compression lines of the two ensembles (95 % intervals of the means)".into(),
+        x_label: "vertical stress σ (MPa)".into(),
+        y_label: "voids ratio e".into(),
+        x_log: true,
+        y_log: false,
+        series: vec![
+            line("reference", &|l| Some(l.voids_ratio.reference.mean)),
+            line("reference + 95 %", &|l| {
+                half(&l.voids_ratio.reference).map(|h| l.voids_ratio.reference.mean + h)
+            }),
+            line("reference − 95 %", &|l| {
+                half(&l.voids_ratio.reference).map(|h| l.voids_ratio.reference.mean - h)
+            }),
+            line("candidate", &|l| Some(l.voids_ratio.candidate.mean)),
+            line("candidate + 95 %", &|l| {
+                half(&l.voids_ratio.candidate).map(|h| l.voids_ratio.candidate.mean + h)
+            }),
+            line("candidate − 95 %", &|l| {
+                half(&l.voids_ratio.candidate).map(|h| l.voids_ratio.candidate.mean - h)
+            }),
+        ],
+    };
+    means.write(&args.out.join("ensemble_e_log_sigma.svg"))?;
+    let tol = args.voids_tolerance;
+    let difference = Plot {
+        title: "Candidate − reference mean voids ratio, Welch 95 % interval".into(),
+        x_label: "vertical stress σ (MPa)".into(),
+        y_label: "Δe".into(),
+        x_log: false,
+        y_log: false,
+        series: vec![
+            line("Δe", &|l| l.voids_ratio.difference.map(|d| d.delta)),
+            line("Δe + 95 %", &|l| {
+                l.voids_ratio.difference.map(|d| d.delta + d.half_width)
+            }),
+            line("Δe − 95 %", &|l| {
+                l.voids_ratio.difference.map(|d| d.delta - d.half_width)
+            }),
+            line("+ tolerance", &|_| Some(tol)),
+            line("− tolerance", &|_| Some(-tol)),
+        ],
+    };
+    difference.write(&args.out.join("ensemble_difference.svg"))?;
+    Ok(())
 }
