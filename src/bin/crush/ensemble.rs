@@ -189,11 +189,14 @@ fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
         |d| format!("{:+.digits$} ± {:.digits$}", d.delta, d.half_width),
     );
     let (verdict, needed) = match tolerance {
-        Some(t) => (
-            verdict_text(c.verdict(t)),
-            c.runs_needed(t)
-                .map_or_else(|| "–".into(), |n| n.to_string()),
-        ),
+        Some(t) => {
+            let verdict = c.verdict(t);
+            let needed = match (verdict, c.runs_needed(t)) {
+                (Verdict::Undecided, Some(n)) => n.to_string(),
+                _ => "–".into(),
+            };
+            (verdict_text(verdict), needed)
+        }
         None => ("(no tolerance)", "–".into()),
     };
     format!(
@@ -205,7 +208,7 @@ fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
 
 fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
     let mut s = format!(
-        "Reference: {}\n\nCandidate: {}\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its Welch 95 % interval. \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\": runs per protocol that would decide it if the means and spreads stayed as measured.\n\n",
+        "Reference: {}\n\nCandidate: {}\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its Welch 95 % interval. \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\" (undecided rows): runs per protocol that would put the interval inside the tolerance if the means and spreads stayed as measured; \"–\" where no number would (|Δ| ≥ tolerance).\n\n",
         names(&args.reference),
         names(&args.candidate)
     );
