@@ -250,17 +250,17 @@ fn resuming_without_a_checkpoint_names_the_file() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `crush run` leaves the scenario as run (with the `--seed` override) in the run
-/// directory, so `crush compare` still reads the directory once its checkpoint is gone.
+/// `crush run` leaves the scenario as run (with the `--seed` and `--max-stress-mpa`
+/// overrides) in the run directory, so `crush compare` still reads the directory once
+/// its checkpoint is gone.
 #[test]
 fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let dir = std::env::temp_dir().join(format!("crush-scenario-as-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("small.json");
-    // Two levels are enough.
-    let small = SMALL.replace("2.0e6, \"max_platen", "1.0e6, \"max_platen");
-    std::fs::write(&file, &small).unwrap();
+    std::fs::write(&file, SMALL).unwrap();
     let run_dir = dir.join("run");
+    // Two levels are enough.
     crush(&[
         "run".as_ref(),
         file.as_os_str(),
@@ -268,13 +268,16 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
         run_dir.as_os_str(),
         "--seed".as_ref(),
         "9".as_ref(),
+        "--max-stress-mpa".as_ref(),
+        "1".as_ref(),
         "--threads".as_ref(),
         "1".as_ref(),
     ]);
     let as_run = Scenario::from_file(&run_dir.join("scenario.json")).unwrap();
     assert_eq!(as_run.common.seed, 9);
     assert_eq!(as_run.name(), "small");
-    let original = Scenario::from_json(&small).unwrap();
+    let to_1_mpa = SMALL.replace("2.0e6, \"max_platen", "1.0e6, \"max_platen");
+    let original = Scenario::from_json(&to_1_mpa).unwrap();
     assert_eq!(as_run.kind, original.kind);
 
     std::fs::remove_file(run_dir.join("checkpoint.cbor")).unwrap();
@@ -288,6 +291,7 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let summary: rapier_crush::scene::OedometerSummary =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
             .unwrap();
+    assert_eq!(summary.stages.last().unwrap().target_stress, 1.0e6);
     let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
     let mut lines = table.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -43,6 +43,10 @@ enum Command {
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
+        /// Override an oedometer scenario's `loading.max_stress` (MPa), e.g. to run an
+        /// ensemble of one scenario file to a lower stress.
+        #[arg(long)]
+        max_stress_mpa: Option<f64>,
     },
     /// Continue an interrupted oedometer run from the checkpoint in its directory; the
     /// results are the same as those of a run that was never interrupted.
@@ -98,11 +102,15 @@ fn run(cli: Cli) -> Result<()> {
             out,
             threads,
             seed,
+            max_stress_mpa,
         } => {
             set_threads(threads)?;
             let mut s = Scenario::from_file(&file)?;
             if let Some(seed) = seed {
                 s.common.seed = seed;
+            }
+            if let Some(mpa) = max_stress_mpa {
+                override_max_stress(&mut s, mpa)?;
             }
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
             create_run_dir(&dir)?;
@@ -165,8 +173,28 @@ fn write_scenario_as_run(
     if let Some(object) = value.as_object_mut() {
         object.insert("name".into(), s.name().into());
         object.insert("seed".into(), s.common.seed.into());
+        if let (Kind::Oedometer(spec), Some(loading)) = (
+            &s.kind,
+            object.get_mut("loading").and_then(|l| l.as_object_mut()),
+        ) {
+            loading.insert("max_stress".into(), spec.loading.max_stress.into());
+        }
     }
     write_json(&dir.join(SCENARIO_AS_RUN), &value)?;
+    Ok(())
+}
+
+/// Sets an oedometer scenario's `loading.max_stress` to `mpa` MPa and checks the result
+/// as a scenario file would be checked.
+fn override_max_stress(s: &mut Scenario, mpa: f64) -> Result<()> {
+    let Kind::Oedometer(spec) = &mut s.kind else {
+        anyhow::bail!(
+            "--max-stress-mpa: only oedometer scenarios are loaded; this one is `{}`",
+            s.kind.name()
+        );
+    };
+    spec.loading.max_stress = mpa * 1e6;
+    s.validate().context("--max-stress-mpa")?;
     Ok(())
 }
 
