@@ -185,16 +185,36 @@ impl Compared {
     }
 
     /// Runs per protocol that would put the interval inside `tolerance` if the
-    /// difference and both standard deviations stayed as measured (large-sample
-    /// z = 1.96): n = ⌈(1.96 √(s_r² + s_c²) / (tol − |Δ|))²⌉, at least 2. `None` when
-    /// |Δ| ≥ tol, where no number of runs would.
+    /// difference and both standard deviations stayed as measured: the least n ≥ 2 with
+    /// t₀.₉₇₅(n − 1) √((s_r² + s_c²) / n) ≤ tol − |Δ| (n − 1 is the least Welch ν of two
+    /// samples of n, so this errs high). `None` when |Δ| ≥ tol, where no number of runs
+    /// would, or when more than a million would be needed.
     pub fn runs_needed(&self, tolerance: f64) -> Option<usize> {
         let margin = tolerance - (self.candidate.mean - self.reference.mean).abs();
         if margin <= 0.0 {
             return None;
         }
-        let spread = (self.reference.std_dev.powi(2) + self.candidate.std_dev.powi(2)).sqrt();
-        Some(((1.96 * spread / margin).powi(2).ceil() as usize).max(2))
+        let variance = self.reference.std_dev.powi(2) + self.candidate.std_dev.powi(2);
+        let enough =
+            |n: usize| t_quantile_975((n - 1) as f64) * (variance / n as f64).sqrt() <= margin;
+        // The half-width falls monotonically with n: double, then bisect.
+        let mut hi = 2;
+        while !enough(hi) {
+            hi *= 2;
+            if hi > 1_000_000 {
+                return None;
+            }
+        }
+        let mut lo = hi / 2;
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if enough(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some(hi.max(2))
     }
 }
 
@@ -355,8 +375,11 @@ mod tests {
         assert_eq!(shifted.runs_needed(0.03), None);
         let noisy = Compared::new(&[0.45, 0.55, 0.50], &[0.46, 0.56, 0.51]).unwrap();
         assert_eq!(noisy.verdict(0.03), Verdict::Undecided);
-        // s = 0.05 in both, margin 0.02: (1.96 · 0.0707 / 0.02)² = 48.02 → 49 runs.
-        assert_eq!(noisy.runs_needed(0.03), Some(49));
+        // s = 0.05 in both, margin 0.02: t(n − 1) · 0.0707 / √n ≤ 0.02 first at n = 51
+        // (t(50) = 2.009: 0.01989; n = 50: t(49) = 2.010, 0.02010).
+        assert_eq!(noisy.runs_needed(0.03), Some(51));
+        // Already inside with these runs: two runs a side would not be (t(1) = 12.7).
+        assert!(tight.runs_needed(0.03).unwrap() > 2);
     }
 
     #[test]
