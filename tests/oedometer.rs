@@ -305,8 +305,8 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
 }
 
 /// `crush ensemble` on two runs compared with themselves: every level's means are the
-/// runs' own means, every difference is exactly zero, and C_c is fitted over the range
-/// asked for. Fewer than two runs a side is refused, naming the options.
+/// runs' own means, every difference, of the means and of the runs paired by seed, is
+/// exactly zero, and C_c is fitted over the range asked for. Fewer than two runs a side is refused, naming the options.
 #[test]
 fn an_ensemble_compared_with_itself_differs_by_nothing() {
     let dir = std::env::temp_dir().join(format!("crush-ensemble-{}", std::process::id()));
@@ -361,7 +361,11 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
         assert_eq!(e["reference"]["mean"].as_f64().unwrap(), mean);
         assert_eq!(e["candidate"]["count"].as_u64().unwrap(), 2);
         assert_eq!(e["difference"]["delta"].as_f64().unwrap(), 0.0);
+        // The same seeds on both sides pair up, and each pair differs by nothing.
+        assert_eq!(e["paired"]["delta"].as_f64().unwrap(), 0.0);
+        assert_eq!(e["paired"]["half_width"].as_f64().unwrap(), 0.0);
     }
+    assert_eq!(json["voids_verdict"], "Within");
     let cc = &json["comparison"]["compression_index"];
     assert_eq!(cc["reference"]["count"].as_u64().unwrap(), 2);
     assert_eq!(cc["difference"]["delta"].as_f64().unwrap(), 0.0);

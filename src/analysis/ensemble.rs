@@ -8,7 +8,10 @@
 //! different path, and two seeds of one protocol already differ in e by more than a
 //! tolerance of 0.01. A difference of ensemble means can: its interval narrows as 1/√n,
 //! and [`Verdict`] says whether the whole interval lies inside the tolerance, wholly
-//! outside it, or neither yet.
+//! outside it, or neither yet. Runs of the two protocols with the same seed start from
+//! the same packing and strengths; where the ensembles share seeds, the paired
+//! differences are used as well, and they decide the verdict (common random numbers:
+//! their spread is smaller wherever the two paths stay alike, as before yield).
 
 use super::compression::compression_slopes;
 use serde::Serialize;
@@ -58,8 +61,13 @@ pub struct Difference {
     pub delta: f64,
     /// Half-width of the two-sided 95 % interval of `delta`: t₀.₉₇₅(ν) √(s_r²/n_r + s_c²/n_c).
     pub half_width: f64,
-    /// Welch–Satterthwaite degrees of freedom ν.
+    /// Degrees of freedom ν of the interval: Welch–Satterthwaite's, or n − 1 for n
+    /// pairs.
     pub degrees_of_freedom: f64,
+    /// The standard error of `delta` with one run a side, √(s_r² + s_c²) for two
+    /// independent ensembles and the standard deviation of the differences for pairs:
+    /// with n runs a side the standard error is this / √n.
+    pub unit_std_error: f64,
 }
 
 /// What an interval says about a tolerance.
@@ -91,6 +99,24 @@ pub fn welch(reference: &Sample, candidate: &Sample) -> Option<Difference> {
         delta: candidate.mean - reference.mean,
         half_width: t_quantile_975(degrees_of_freedom) * (vr + vc).sqrt(),
         degrees_of_freedom,
+        unit_std_error: (reference.std_dev.powi(2) + candidate.std_dev.powi(2)).sqrt(),
+    })
+}
+
+/// The mean of the paired differences c − r over at least two (reference, candidate)
+/// pairs, with the one-sample t interval of n − 1 degrees of freedom.
+pub fn paired(pairs: &[(f64, f64)]) -> Option<Difference> {
+    let differences: Vec<f64> = pairs.iter().map(|(r, c)| c - r).collect();
+    let d = Sample::of(&differences)?;
+    if d.count < 2 {
+        return None;
+    }
+    let degrees_of_freedom = (d.count - 1) as f64;
+    Some(Difference {
+        delta: d.mean,
+        half_width: t_quantile_975(degrees_of_freedom) * d.std_dev / (d.count as f64).sqrt(),
+        degrees_of_freedom,
+        unit_std_error: d.std_dev,
     })
 }
 
@@ -160,8 +186,11 @@ pub struct Compared {
     pub reference: Sample,
     /// The candidate protocol's runs.
     pub candidate: Sample,
-    /// candidate − reference, when both have at least two runs.
+    /// candidate − reference of the two means, when both have at least two runs.
     pub difference: Option<Difference>,
+    /// The mean of candidate − reference over runs with the same seed, when there are at
+    /// least two such pairs; it decides the verdict when present.
+    pub paired: Option<Difference>,
 }
 
 impl Compared {
@@ -170,33 +199,48 @@ impl Compared {
         let (reference, candidate) = (Sample::of(reference)?, Sample::of(candidate)?);
         Some(Compared {
             difference: welch(&reference, &candidate),
+            paired: None,
             reference,
             candidate,
         })
     }
 
+    /// Adds the paired differences of the (reference, candidate) values of runs that
+    /// share a seed.
+    pub fn with_pairs(mut self, pairs: &[(f64, f64)]) -> Compared {
+        self.paired = paired(pairs);
+        self
+    }
+
+    /// The difference the verdict rests on: the paired one if there is one.
+    pub fn decisive(&self) -> Option<Difference> {
+        self.paired.or(self.difference)
+    }
+
     /// What the 95 % interval of the difference says about `tolerance`.
     pub fn verdict(&self, tolerance: f64) -> Verdict {
-        match self.difference {
+        match self.decisive() {
             Some(d) if d.delta.abs() + d.half_width <= tolerance => Verdict::Within,
             Some(d) if d.delta.abs() - d.half_width > tolerance => Verdict::Outside,
             _ => Verdict::Undecided,
         }
     }
 
-    /// Runs per protocol that would put the interval inside `tolerance` if the
-    /// difference and both standard deviations stayed as measured: the least n ≥ 2 with
-    /// t₀.₉₇₅(n − 1) √((s_r² + s_c²) / n) ≤ tol − |Δ| (n − 1 is the least Welch ν of two
-    /// samples of n, so this errs high). `None` when |Δ| ≥ tol, where no number of runs
-    /// would, or when more than a million would be needed.
+    /// Runs per protocol (or pairs) that would put the interval of the decisive
+    /// difference inside `tolerance` if it and its spread stayed as measured: the least
+    /// n ≥ 2 with t₀.₉₇₅(n − 1) u / √n ≤ tol − |Δ|, u its `unit_std_error` (n − 1 is
+    /// the least Welch ν of two samples of n, so this errs high). `None` without a
+    /// difference, when |Δ| ≥ tol, where no number of runs would, or when more than a
+    /// million would be needed.
     pub fn runs_needed(&self, tolerance: f64) -> Option<usize> {
-        let margin = tolerance - (self.candidate.mean - self.reference.mean).abs();
+        let d = self.decisive()?;
+        let margin = tolerance - d.delta.abs();
         if margin <= 0.0 {
             return None;
         }
-        let variance = self.reference.std_dev.powi(2) + self.candidate.std_dev.powi(2);
-        let enough =
-            |n: usize| t_quantile_975((n - 1) as f64) * (variance / n as f64).sqrt() <= margin;
+        let enough = |n: usize| {
+            t_quantile_975((n - 1) as f64) * d.unit_std_error / (n as f64).sqrt() <= margin
+        };
         // The half-width falls monotonically with n: double, then bisect.
         let mut hi = 2;
         while !enough(hi) {
@@ -248,38 +292,62 @@ pub type Curve = [(f64, f64)];
 /// Levels are matched by target stress (relative 1e-9). The slopes of each run are
 /// fitted over the levels inside `fit_range` (Pa), and only runs that reached its upper
 /// end and have at least three levels in it take part, so every run is fitted over the
-/// same levels.
+/// same levels. `pairs` lists (reference index, candidate index) of runs that share a
+/// seed; where a level or fit has two or more of them, it also gets the paired
+/// difference.
 pub fn compare_ensembles(
     reference: &[&Curve],
     candidate: &[&Curve],
     fit_range: [f64; 2],
+    pairs: &[(usize, usize)],
 ) -> EnsembleComparison {
+    let value_at = |c: &Curve, stress: f64| c.iter().find(|p| same_level(p.0, stress)).map(|p| p.1);
     let levels = common_levels(reference, candidate)
         .into_iter()
         .filter_map(|stress| {
             let at = |runs: &[&Curve]| -> Vec<f64> {
-                runs.iter()
-                    .filter_map(|c| c.iter().find(|p| same_level(p.0, stress)).map(|p| p.1))
-                    .collect()
+                runs.iter().filter_map(|c| value_at(c, stress)).collect()
             };
+            let matched = paired_values(
+                pairs,
+                |i| value_at(reference[i], stress),
+                |j| value_at(candidate[j], stress),
+            );
             Compared::new(&at(reference), &at(candidate)).map(|voids_ratio| LevelComparison {
                 stress,
-                voids_ratio,
+                voids_ratio: voids_ratio.with_pairs(&matched),
             })
         })
         .collect();
-    let fits = |runs: &[&Curve]| -> (Vec<f64>, Vec<f64>) {
-        runs.iter()
-            .filter_map(|c| slopes_over(c, fit_range))
-            .unzip()
+    let fits = |runs: &[&Curve]| -> Vec<Option<(f64, f64)>> {
+        runs.iter().map(|c| slopes_over(c, fit_range)).collect()
     };
-    let ((ref_cc, ref_slope), (cand_cc, cand_slope)) = (fits(reference), fits(candidate));
+    let (ref_fits, cand_fits) = (fits(reference), fits(candidate));
+    let compared = |pick: fn((f64, f64)) -> f64| {
+        let values = |f: &[Option<(f64, f64)>]| -> Vec<f64> {
+            f.iter().flatten().map(|&v| pick(v)).collect()
+        };
+        let matched = paired_values(pairs, |i| ref_fits[i].map(pick), |j| cand_fits[j].map(pick));
+        Compared::new(&values(&ref_fits), &values(&cand_fits)).map(|c| c.with_pairs(&matched))
+    };
     EnsembleComparison {
         levels,
         fit_range,
-        compression_index: Compared::new(&ref_cc, &cand_cc),
-        log_log_slope: Compared::new(&ref_slope, &cand_slope),
+        compression_index: compared(|(cc, _)| cc),
+        log_log_slope: compared(|(_, slope)| slope),
     }
+}
+
+/// The (reference, candidate) values of the pairs where both runs have one.
+fn paired_values(
+    pairs: &[(usize, usize)],
+    reference: impl Fn(usize) -> Option<f64>,
+    candidate: impl Fn(usize) -> Option<f64>,
+) -> Vec<(f64, f64)> {
+    pairs
+        .iter()
+        .filter_map(|&(i, j)| reference(i).zip(candidate(j)))
+        .collect()
 }
 
 fn same_level(a: f64, b: f64) -> bool {
@@ -383,6 +451,27 @@ mod tests {
     }
 
     #[test]
+    fn pairs_decide_where_the_spread_between_seeds_hides_a_small_shift() {
+        // Seeds spread the values by ±1, the protocol shifts each by 0.1 ± 0.01.
+        let reference = [1.0, 2.0, 3.0, 4.0];
+        let candidate = [1.11, 2.09, 3.10, 4.10];
+        let pairs: Vec<(f64, f64)> = reference.iter().copied().zip(candidate).collect();
+        let c = Compared::new(&reference, &candidate)
+            .unwrap()
+            .with_pairs(&pairs);
+        let (w, p) = (c.difference.unwrap(), c.paired.unwrap());
+        assert!((w.delta - 0.1).abs() < 1e-12 && (p.delta - 0.1).abs() < 1e-12);
+        assert!(w.half_width > 1.0);
+        // sd of the differences 0.00816, t(3) = 3.182: 0.0130.
+        assert!((p.half_width - 3.1824 * 0.008165 / 2.0).abs() < 1e-4);
+        assert_eq!(c.verdict(0.15), Verdict::Within);
+        assert_eq!(c.verdict(0.05), Verdict::Outside);
+        let unpaired = Compared::new(&reference, &candidate).unwrap();
+        assert_eq!(unpaired.verdict(0.15), Verdict::Undecided);
+        assert!(paired(&pairs[..1]).is_none());
+    }
+
+    #[test]
     fn ensembles_are_matched_by_level_and_fitted_over_one_range() {
         // e = e_k − C log10(σ / 10 MPa) past 10 MPa: C = 0.5 (reference) and 0.52
         // (candidate), offsets spread per run; one candidate run stops at 14 MPa.
@@ -406,7 +495,7 @@ mod tests {
         ];
         let r: Vec<&Curve> = refs.iter().map(|c| c.as_slice()).collect();
         let c: Vec<&Curve> = cands.iter().map(|c| c.as_slice()).collect();
-        let out = compare_ensembles(&r, &c, [11e6, 16e6]);
+        let out = compare_ensembles(&r, &c, [11e6, 16e6], &[]);
         assert_eq!(out.levels.len(), 9);
         assert_eq!(out.levels[0].stress, 8e6);
         assert_eq!(out.levels[8].voids_ratio.candidate.count, 2);
@@ -418,5 +507,14 @@ mod tests {
         assert!((cc.difference.unwrap().delta - 0.02).abs() < 1e-12);
         assert_eq!(cc.verdict(0.03), Verdict::Within);
         assert_eq!(cc.verdict(0.01), Verdict::Outside);
+        assert!(cc.paired.is_none());
+        // Runs 0 and 1 of each side share seeds: offsets 0 / 0.01 against 0.005 / −0.005,
+        // so at 8 MPa the paired differences are +0.005 and −0.015.
+        let out = compare_ensembles(&r, &c, [11e6, 16e6], &[(0, 0), (1, 1)]);
+        let p = out.levels[0].voids_ratio.paired.unwrap();
+        assert!((p.delta + 0.005).abs() < 1e-12);
+        assert_eq!(p.degrees_of_freedom, 1.0);
+        let cc = out.compression_index.unwrap().paired.unwrap();
+        assert!((cc.delta - 0.02).abs() < 1e-12);
     }
 }

@@ -64,13 +64,14 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// The scenario and the summary of a run directory: from `scenario.json` (written by
-/// `crush run`) and `summary.json` if the directory has them, else from its checkpoint.
-pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary)> {
+/// The scenario, the summary and the seed of a run directory: from `scenario.json`
+/// (written by `crush run`) and `summary.json` if the directory has them, else from its
+/// checkpoint.
+pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)> {
     let scenario = dir.join(crate::SCENARIO_AS_RUN);
     if !scenario.exists() {
         let run = OedometerRun::resume(dir)?;
-        return Ok((run.setup().clone(), run.summary().clone()));
+        return Ok((run.setup().clone(), run.summary().clone(), run.seed()));
     }
     let s = Scenario::from_file(&scenario)?;
     let Kind::Oedometer(spec) = &s.kind else {
@@ -86,11 +87,12 @@ pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary)>
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    Ok((setup, summary))
+    Ok((setup, summary, s.common.seed))
 }
 
 fn read_row(dir: &Path) -> Result<Row> {
-    let (setup, summary) = read_run(dir).with_context(|| format!("reading {}", dir.display()))?;
+    let (setup, summary, _) =
+        read_run(dir).with_context(|| format!("reading {}", dir.display()))?;
     ensure!(
         !summary.stages.is_empty(),
         "{}: no level recorded yet",

@@ -48,8 +48,9 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         args.voids_tolerance > 0.0 && args.index_tolerance > 0.0,
         "--voids-tolerance and --index-tolerance must be positive"
     );
-    let reference = read_all(&args.reference)?;
-    let candidate = read_all(&args.candidate)?;
+    let (reference, ref_seeds) = read_all(&args.reference)?;
+    let (candidate, cand_seeds) = read_all(&args.candidate)?;
+    let pairs = seed_pairs(&ref_seeds, &cand_seeds);
     let fit_range = match &args.fit_range_mpa {
         Some(r) => {
             ensure!(
@@ -66,8 +67,13 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         runs.iter().map(loading_curve).collect()
     };
     let (ref_curves, cand_curves) = (curves(&reference), curves(&candidate));
-    let comparison = compare_ensembles(&slices(&ref_curves), &slices(&cand_curves), fit_range);
-    let report = markdown(&comparison, args);
+    let comparison = compare_ensembles(
+        &slices(&ref_curves),
+        &slices(&cand_curves),
+        fit_range,
+        &pairs,
+    );
+    let report = markdown(&comparison, args, pairs.len());
     print!("{report}");
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -113,16 +119,34 @@ fn slices(curves: &[Vec<(f64, f64)>]) -> Vec<&[(f64, f64)]> {
     curves.iter().map(Vec::as_slice).collect()
 }
 
-fn read_all(dirs: &[PathBuf]) -> Result<Vec<OedometerSummary>> {
+/// The summaries and seeds of the run directories.
+fn read_all(dirs: &[PathBuf]) -> Result<(Vec<OedometerSummary>, Vec<u64>)> {
     dirs.iter()
         .map(|d| {
-            let (_, summary) = read_run(d).with_context(|| format!("reading {}", d.display()))?;
+            let (_, summary, seed) =
+                read_run(d).with_context(|| format!("reading {}", d.display()))?;
             ensure!(
                 !summary.stages.is_empty(),
                 "{}: no level recorded yet",
                 d.display()
             );
-            Ok(summary)
+            Ok((summary, seed))
+        })
+        .collect::<Result<Vec<_>>>()
+        .map(|runs| runs.into_iter().unzip())
+}
+
+/// (reference index, candidate index) of runs with the same seed, each run in at most
+/// one pair.
+fn seed_pairs(reference: &[u64], candidate: &[u64]) -> Vec<(usize, usize)> {
+    let mut used = vec![false; candidate.len()];
+    reference
+        .iter()
+        .enumerate()
+        .filter_map(|(i, seed)| {
+            let j = (0..candidate.len()).find(|&j| !used[j] && candidate[j] == *seed)?;
+            used[j] = true;
+            Some((i, j))
         })
         .collect()
 }
@@ -184,10 +208,13 @@ fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
     let side = |s: &rapier_crush::analysis::ensemble::Sample| {
         format!("{:.digits$} ± {:.digits$} ({})", s.mean, s.std_dev, s.count)
     };
-    let diff = c.difference.map_or_else(
-        || "–".into(),
-        |d| format!("{:+.digits$} ± {:.digits$}", d.delta, d.half_width),
-    );
+    let interval = |d: Option<rapier_crush::analysis::ensemble::Difference>| {
+        d.map_or_else(
+            || "–".into(),
+            |d| format!("{:+.digits$} ± {:.digits$}", d.delta, d.half_width),
+        )
+    };
+    let (diff, paired) = (interval(c.difference), interval(c.paired));
     let (verdict, needed) = match tolerance {
         Some(t) => {
             let verdict = c.verdict(t);
@@ -200,21 +227,21 @@ fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
         None => ("(no tolerance)", "–".into()),
     };
     format!(
-        "{} | {} | {diff} | {verdict} | {needed}",
+        "{} | {} | {diff} | {paired} | {verdict} | {needed}",
         side(&c.reference),
         side(&c.candidate)
     )
 }
 
-fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
+fn markdown(c: &EnsembleComparison, args: &EnsembleArgs, pairs: usize) -> String {
     let mut s = format!(
-        "Reference: {}\n\nCandidate: {}\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its Welch 95 % interval. \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\" (undecided rows): runs per protocol that would put the interval inside the tolerance if the means and spreads stayed as measured; \"–\" where no number would (|Δ| ≥ tolerance).\n\n",
+        "Reference: {}\n\nCandidate: {}\n\nRuns with the same seed in both: {pairs} pairs.\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its 95 % interval: of the two means (Welch), and of the differences between runs with the same seed (paired, same packing and strengths; it decides the verdict where there are two pairs or more). \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\" (undecided rows): runs per protocol (pairs, if paired) that would put the interval inside the tolerance if Δ and its spread stayed as measured; \"–\" where no number would (|Δ| ≥ tolerance).\n\n",
         names(&args.reference),
         names(&args.candidate)
     );
     let _ = writeln!(
         s,
-        "| quantity | reference | candidate | Δ (95 %) | verdict (tolerance) | runs needed |\n|---|---|---|---|---|---|"
+        "| quantity | reference | candidate | Δ of means (95 %) | Δ paired (95 %) | verdict (tolerance) | runs needed |\n|---|---|---|---|---|---|---|"
     );
     let [lo, hi] = c.fit_range;
     for (name, q, tolerance) in [
@@ -234,7 +261,7 @@ fn markdown(c: &EnsembleComparison, args: &EnsembleArgs) -> String {
             None => {
                 let _ = writeln!(
                     s,
-                    "| {name}, {}–{} MPa | no run reaches {} MPa with three levels in the range | | | | |",
+                    "| {name}, {}–{} MPa | no run reaches {} MPa with three levels in the range | | | | | |",
                     mpa(lo),
                     mpa(hi),
                     mpa(hi)
