@@ -1,8 +1,9 @@
 //! `crush ensemble`: does a faster protocol move the compression line? Two ensembles of
 //! oedometer runs of one scenario, a strict reference and a candidate (e.g. density
 //! scaling), compared level by level and on C_c over one common range, each difference
-//! with its Welch 95 % interval and a verdict against issue 4's tolerances (Δe ≤ 0.01
-//! at any level, ΔC_c ≤ 0.03); see `rapier_crush::analysis::ensemble`.
+//! with its 95 % interval (Welch's, and paired over runs with the same seed) and a
+//! verdict against issue 4's tolerances (Δe ≤ 0.01 at any level, ΔC_c ≤ 0.03); see
+//! `rapier_crush::analysis::ensemble`.
 
 use crate::compare::read_run;
 use anyhow::{ensure, Context, Result};
@@ -320,8 +321,9 @@ fn names(dirs: &[PathBuf]) -> String {
 }
 
 /// `ensemble_e_log_sigma.svg`: each ensemble's mean e with its 95 % interval of the
-/// mean; `ensemble_difference.svg`: Δ mean e with its Welch interval between the
-/// tolerance lines, the picture of "at any level within 0.01".
+/// mean; `ensemble_difference.svg`: the decisive Δe (paired where runs share seeds)
+/// with its interval between the tolerance lines, the picture of "at any level within
+/// 0.01".
 #[cfg(feature = "plot")]
 fn plots(c: &EnsembleComparison, args: &EnsembleArgs) -> Result<()> {
     use rapier_crush::analysis::ensemble::{t_quantile_975, Sample};
@@ -369,18 +371,19 @@ fn plots(c: &EnsembleComparison, args: &EnsembleArgs) -> Result<()> {
     means.write(&args.out.join("ensemble_e_log_sigma.svg"))?;
     let tol = args.voids_tolerance;
     let difference = Plot {
-        title: "Candidate − reference mean voids ratio, Welch 95 % interval".into(),
+        title: "Candidate − reference voids ratio, 95 % interval (paired by seed where possible)"
+            .into(),
         x_label: "vertical stress σ (MPa)".into(),
         y_label: "Δe".into(),
         x_log: false,
         y_log: false,
         series: vec![
-            line("Δe", &|l| l.voids_ratio.difference.map(|d| d.delta)),
+            line("Δe", &|l| l.voids_ratio.decisive().map(|d| d.delta)),
             line("Δe + 95 %", &|l| {
-                l.voids_ratio.difference.map(|d| d.delta + d.half_width)
+                l.voids_ratio.decisive().map(|d| d.delta + d.half_width)
             }),
             line("Δe − 95 %", &|l| {
-                l.voids_ratio.difference.map(|d| d.delta - d.half_width)
+                l.voids_ratio.decisive().map(|d| d.delta - d.half_width)
             }),
             line("+ tolerance", &|_| Some(tol)),
             line("− tolerance", &|_| Some(-tol)),
