@@ -8,10 +8,12 @@
 //! different path, and two seeds of one protocol already differ in e by more than a
 //! tolerance of 0.01. A difference of ensemble means can: its interval narrows as 1/√n,
 //! and [`Verdict`] says whether the whole interval lies inside the tolerance, wholly
-//! outside it, or neither yet. Runs of the two protocols with the same seed start from
-//! the same packing and strengths; where the ensembles share seeds, the paired
-//! differences are used as well, and they decide the verdict (common random numbers:
-//! their spread is smaller wherever the two paths stay alike, as before yield).
+//! outside it, or neither yet. Runs of the two protocols with the same seed draw the
+//! same initial positions and the same strengths for the original grains (their
+//! preparations then differ only by the protocol); where the ensembles share seeds,
+//! the paired differences are used as well, and they decide the verdict (common random
+//! numbers: their spread is smaller wherever the two paths stay alike, as before
+//! yield).
 
 use super::compression::compression_slopes;
 use serde::Serialize;
