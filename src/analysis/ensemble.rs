@@ -228,16 +228,17 @@ impl Compared {
         }
     }
 
-    /// Runs per protocol (or pairs) that would put the interval of the decisive
-    /// difference inside `tolerance` if it and its spread stayed as measured: the least
-    /// n ≥ 2 with t₀.₉₇₅(n − 1) u / √n ≤ tol − |Δ|, u its `unit_std_error` (n − 1 is
-    /// the least Welch ν of two samples of n, so this errs high). `None` without a
-    /// difference, when |Δ| ≥ tol, where no number of runs would, or when more than a
-    /// million would be needed.
+    /// Runs per protocol (or pairs) that would decide the verdict if the decisive
+    /// difference and its spread stayed as measured: the least n ≥ 2 with
+    /// t₀.₉₇₅(n − 1) u / √n < |tol − |Δ||, u its `unit_std_error`, which puts the
+    /// interval wholly inside the tolerance when |Δ| < tol and wholly outside it when
+    /// |Δ| > tol (n − 1 is the least Welch ν of two samples of n, so this errs high).
+    /// `None` without a difference, when |Δ| = tol, or when more than a million would
+    /// be needed.
     pub fn runs_needed(&self, tolerance: f64) -> Option<usize> {
         let d = self.decisive()?;
-        let margin = tolerance - d.delta.abs();
-        if margin <= 0.0 {
+        let margin = (tolerance - d.delta.abs()).abs();
+        if margin == 0.0 {
             return None;
         }
         let enough = |n: usize| {
@@ -442,7 +443,9 @@ mod tests {
         assert_eq!(tight.verdict(0.03), Verdict::Within);
         let shifted = Compared::new(&[0.50, 0.51, 0.49, 0.50], &[0.60, 0.61, 0.59, 0.60]).unwrap();
         assert_eq!(shifted.verdict(0.03), Verdict::Outside);
-        assert_eq!(shifted.runs_needed(0.03), None);
+        // Outside with four; three would show it too: u = √2 · 0.00816, margin 0.07,
+        // t(2) u / √3 = 0.0287 but t(1) u / √2 = 0.104.
+        assert_eq!(shifted.runs_needed(0.03), Some(3));
         let noisy = Compared::new(&[0.45, 0.55, 0.50], &[0.46, 0.56, 0.51]).unwrap();
         assert_eq!(noisy.verdict(0.03), Verdict::Undecided);
         // s = 0.05 in both, margin 0.02: t(n − 1) · 0.0707 / √n ≤ 0.02 first at n = 51

@@ -236,7 +236,7 @@ fn cells(c: &Compared, tolerance: Option<f64>, digits: usize) -> String {
 
 fn markdown(c: &EnsembleComparison, args: &EnsembleArgs, pairs: usize) -> String {
     let mut s = format!(
-        "Reference: {}\n\nCandidate: {}\n\nRuns with the same seed in both: {pairs} pairs.\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its 95 % interval: of the two means (Welch), and of the differences between runs with the same seed (paired: the same random draws of positions and strengths; it decides the verdict where there are two pairs or more). \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\" (undecided rows): runs per protocol (pairs, if paired) that would put the interval inside the tolerance if Δ and its spread stayed as measured; \"–\" where no number would (|Δ| ≥ tolerance).\n\n",
+        "Reference: {}\n\nCandidate: {}\n\nRuns with the same seed in both: {pairs} pairs.\n\nEach cell: mean ± standard deviation (runs). Δ = candidate − reference ± the half-width of its 95 % interval: of the two means (Welch), and of the differences between runs with the same seed (paired: the same random draws of positions and strengths; it decides the verdict where there are two pairs or more). \"within\": the whole interval lies inside the tolerance; \"outside\": wholly beyond it; \"undecided\": it straddles it. \"runs needed\" (undecided rows): runs per protocol (pairs, if paired) that would decide if Δ and its spread stayed as measured: within when |Δ| < tolerance, outside when |Δ| > tolerance.\n\n",
         names(&args.reference),
         names(&args.candidate)
     );
