@@ -56,6 +56,39 @@ pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
     ranks
 }
 
+/// The size classes of the fractal fit, largest first. A monodisperse sample and its
+/// fragments lie on a ladder of sizes no finer than 2^{−1/3} (one halving of volume),
+/// and its [`size_ranks`] are the classes. A graded sample's sizes are continuous, its
+/// 1 % ranks hold one or two particles each and their counts do not grow with falling
+/// size, so the particles are pooled instead into geometric classes of ratio 2^{1/3}
+/// centred on d_max 2^{−k/3}, empty classes left out.
+pub fn fractal_classes(diameters: &[f64]) -> Vec<SizeRank> {
+    let ranks = size_ranks(diameters);
+    let (Some(first), Some(last)) = (ranks.first(), ranks.last()) else {
+        return ranks;
+    };
+    let step = 2f64.ln() / 3.0;
+    let class_of = |d: f64| ((first.diameter / d).ln() / step + 0.5).floor();
+    if ranks.len() as f64 <= class_of(last.diameter) + 1.0 {
+        return ranks;
+    }
+    let mut classes: Vec<(f64, SizeRank)> = Vec::new();
+    for r in &ranks {
+        let k = class_of(r.diameter);
+        match classes.last_mut() {
+            Some((kc, c)) if *kc == k => c.count += r.count,
+            _ => classes.push((
+                k,
+                SizeRank {
+                    diameter: first.diameter * (-k * step).exp(),
+                    count: r.count,
+                },
+            )),
+        }
+    }
+    classes.into_iter().map(|(_, c)| c).collect()
+}
+
 /// A fractal-dimension fit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FractalFit {
@@ -71,10 +104,10 @@ pub struct FractalFit {
 
 /// Fits log N(L ≥ d) against log d over the evolved ranks: from the second-largest rank
 /// down to the last rank whose count still grows as size falls (the finer ranks have
-/// not evolved yet; the paper's Fig. 19 fits the same linear portion). `None` with
-/// fewer than three points.
+/// not evolved yet; the paper's Fig. 19 fits the same linear portion). The ranks are
+/// those of [`fractal_classes`]. `None` with fewer than three points.
 pub fn fractal_dimension(diameters: &[f64]) -> Option<FractalFit> {
-    let ranks = size_ranks(diameters);
+    let ranks = fractal_classes(diameters);
     if ranks.len() < 4 {
         return None;
     }
@@ -119,6 +152,27 @@ mod tests {
         }
         let fit = fractal_dimension(&d).unwrap();
         assert!((fit.dimension - 2.5).abs() < 0.05, "{fit:?}");
+    }
+
+    #[test]
+    fn a_continuous_fractal_grading_gives_its_dimension() {
+        // A graded sample with N(L ≥ d) = (d / d_max)^{-2.5} exactly: the i-th largest of
+        // 20,000 particles has d_i = d_max i^{-1/2.5}, every size different, 1.6 decades.
+        let d: Vec<f64> = (1..=20_000).map(|i| 3e-3 * (i as f64).powf(-0.4)).collect();
+        // Its 1 % ranks hold one particle each at the top, so they cannot be fitted.
+        assert!(size_ranks(&d)[..5].iter().all(|r| r.count == 1));
+        let fit = fractal_dimension(&d).unwrap();
+        assert!((fit.dimension - 2.5).abs() < 0.05, "{fit:?}");
+        assert!(fit.points >= 10 && fit.r_squared > 0.99, "{fit:?}");
+    }
+
+    #[test]
+    fn a_ladder_of_fragment_sizes_keeps_its_ranks() {
+        // Sizes d0 2^{-k/3}: the classes are the ranks themselves, one per generation.
+        let d: Vec<f64> = (0..6)
+            .flat_map(|k| std::iter::repeat_n(2e-3 * 2f64.powf(-(k as f64) / 3.0), 10 + k))
+            .collect();
+        assert_eq!(fractal_classes(&d), size_ranks(&d));
     }
 
     #[test]
