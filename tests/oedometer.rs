@@ -306,7 +306,8 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
 
 /// `crush ensemble` on two runs compared with themselves: every level's means are the
 /// runs' own means, every difference, of the means and of the runs paired by seed, is
-/// exactly zero, and C_c is fitted over the range asked for. Fewer than two runs a side is refused, naming the options.
+/// exactly zero, and C_c is fitted over the range asked for. Fewer than two runs a side
+/// is refused, and a run of another sample is named in a warning.
 #[test]
 fn an_ensemble_compared_with_itself_differs_by_nothing() {
     let dir = std::env::temp_dir().join(format!("crush-ensemble-{}", std::process::id()));
@@ -387,5 +388,48 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
         .unwrap();
     assert!(!one.status.success());
     assert!(String::from_utf8_lossy(&one.stderr).contains("at least two runs"));
+
+    // A run of another sample in one ensemble is named in a warning.
+    let other_file = dir.join("other.json");
+    std::fs::write(
+        &other_file,
+        SMALL.replace("\"count\": 100", "\"count\": 90"),
+    )
+    .unwrap();
+    let other = dir.join("other");
+    crush(&[
+        "run".as_ref(),
+        other_file.as_os_str(),
+        "--out".as_ref(),
+        other.as_os_str(),
+        "--max-stress-mpa".as_ref(),
+        "0.5".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ]);
+    let mixed = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args([
+            "ensemble".as_ref(),
+            "--reference".as_ref(),
+            runs[0].as_os_str(),
+            runs[1].as_os_str(),
+        ])
+        .args([
+            "--candidate".as_ref(),
+            runs[0].as_os_str(),
+            other.as_os_str(),
+        ])
+        .args(["--fit-range-mpa", "0.5", "1.5"])
+        .args(["--out".as_ref(), report.as_os_str()])
+        .output()
+        .unwrap();
+    assert!(
+        mixed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&mixed.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&mixed.stderr).contains("not one scenario: they differ in sample")
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

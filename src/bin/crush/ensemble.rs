@@ -10,6 +10,7 @@ use anyhow::{ensure, Context, Result};
 use clap::Args;
 use rapier_crush::analysis::{compare_ensembles, Compared, EnsembleComparison, Verdict};
 use rapier_crush::io::write_json;
+use rapier_crush::scenario::OedometerSetup;
 use rapier_crush::scene::OedometerSummary;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -49,9 +50,17 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         args.voids_tolerance > 0.0 && args.index_tolerance > 0.0,
         "--voids-tolerance and --index-tolerance must be positive"
     );
-    let (reference, ref_seeds) = read_all(&args.reference)?;
-    let (candidate, cand_seeds) = read_all(&args.candidate)?;
-    let pairs = seed_pairs(&ref_seeds, &cand_seeds);
+    let reference = read_all(&args.reference)?;
+    let candidate = read_all(&args.candidate)?;
+    let differences = scenario_differences(&reference.iter().chain(&candidate).collect::<Vec<_>>());
+    if !differences.is_empty() {
+        eprintln!(
+            "warning: the runs are not one scenario: they differ in {}",
+            differences.join(", ")
+        );
+    }
+    let seeds = |runs: &[Run]| -> Vec<u64> { runs.iter().map(|r| r.seed).collect() };
+    let pairs = seed_pairs(&seeds(&reference), &seeds(&candidate));
     let fit_range = match &args.fit_range_mpa {
         Some(r) => {
             ensure!(
@@ -62,10 +71,10 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
             );
             [r[0] * 1e6, r[1] * 1e6]
         }
-        None => default_fit_range(reference.iter().chain(&candidate))?,
+        None => default_fit_range(reference.iter().chain(&candidate).map(|r| &r.summary))?,
     };
-    let curves = |runs: &[OedometerSummary]| -> Vec<Vec<(f64, f64)>> {
-        runs.iter().map(loading_curve).collect()
+    let curves = |runs: &[Run]| -> Vec<Vec<(f64, f64)>> {
+        runs.iter().map(|r| loading_curve(&r.summary)).collect()
     };
     let (ref_curves, cand_curves) = (curves(&reference), curves(&candidate));
     let comparison = compare_ensembles(
@@ -74,7 +83,16 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         fit_range,
         &pairs,
     );
-    let report = markdown(&comparison, args, pairs.len());
+    let mut report = markdown(&comparison, args, pairs.len());
+    if !differences.is_empty() {
+        report.insert_str(
+            0,
+            &format!(
+                "**Warning: the runs are not one scenario; they differ in {}.**\n\n",
+                differences.join(", ")
+            ),
+        );
+    }
     print!("{report}");
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -120,21 +138,52 @@ fn slices(curves: &[Vec<(f64, f64)>]) -> Vec<&[(f64, f64)]> {
     curves.iter().map(Vec::as_slice).collect()
 }
 
-/// The summaries and seeds of the run directories.
-fn read_all(dirs: &[PathBuf]) -> Result<(Vec<OedometerSummary>, Vec<u64>)> {
+/// One run directory as the comparison needs it.
+struct Run {
+    setup: OedometerSetup,
+    summary: OedometerSummary,
+    seed: u64,
+}
+
+fn read_all(dirs: &[PathBuf]) -> Result<Vec<Run>> {
     dirs.iter()
         .map(|d| {
-            let (_, summary, seed) =
+            let (setup, summary, seed) =
                 read_run(d).with_context(|| format!("reading {}", d.display()))?;
             ensure!(
                 !summary.stages.is_empty(),
                 "{}: no level recorded yet",
                 d.display()
             );
-            Ok((summary, seed))
+            Ok(Run {
+                setup,
+                summary,
+                seed,
+            })
         })
-        .collect::<Result<Vec<_>>>()
-        .map(|runs| runs.into_iter().unzip())
+        .collect()
+}
+
+/// The settings that must agree for the two ensembles to be one scenario under two
+/// protocols and in which some run differs from the first reference run: the cell, the
+/// sample, the strengths and the load increment.
+fn scenario_differences(runs: &[&Run]) -> Vec<&'static str> {
+    let Some(first) = runs.first().map(|r| &r.setup) else {
+        return Vec::new();
+    };
+    let checks: [(&'static str, fn(&OedometerSetup, &OedometerSetup) -> bool); 4] = [
+        ("oedometer", |a, b| a.geometry == b.geometry),
+        ("sample", |a, b| a.sample == b.sample),
+        ("strength", |a, b| a.strength == b.strength),
+        ("loading.increment", |a, b| {
+            a.loading.increment == b.loading.increment
+        }),
+    ];
+    checks
+        .iter()
+        .filter(|(_, same)| runs.iter().any(|r| !same(first, &r.setup)))
+        .map(|(name, _)| *name)
+        .collect()
 }
 
 /// (reference index, candidate index) of runs with the same seed, each run in at most
