@@ -164,6 +164,9 @@ fn read_all(dirs: &[PathBuf]) -> Result<Vec<Run>> {
         .collect()
 }
 
+/// Whether two runs agree in one setting.
+type SameSetting = fn(&OedometerSetup, &OedometerSetup) -> bool;
+
 /// The settings that must agree for the two ensembles to be one scenario under two
 /// protocols and in which some run differs from the first reference run: the cell, the
 /// sample, the strengths and the load increment.
@@ -171,7 +174,7 @@ fn scenario_differences(runs: &[&Run]) -> Vec<&'static str> {
     let Some(first) = runs.first().map(|r| &r.setup) else {
         return Vec::new();
     };
-    let checks: [(&'static str, fn(&OedometerSetup, &OedometerSetup) -> bool); 4] = [
+    let checks: [(&'static str, SameSetting); 4] = [
         ("oedometer", |a, b| a.geometry == b.geometry),
         ("sample", |a, b| a.sample == b.sample),
         ("strength", |a, b| a.strength == b.strength),
