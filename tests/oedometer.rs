@@ -31,17 +31,23 @@ fn prepare(s: &Scenario, setup: &OedometerSetup) -> OedometerRun {
     .unwrap()
 }
 
-/// Runs the `crush` binary and asserts that it succeeded.
-fn crush(args: &[&std::ffi::OsStr]) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+/// Runs the `crush` binary.
+fn run_crush(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
         .args(args)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// Runs the `crush` binary and asserts that it succeeded.
+fn crush(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    let out = run_crush(args);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
 }
 
 #[test]
@@ -372,20 +378,16 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
     assert_eq!(cc["difference"]["delta"].as_f64().unwrap(), 0.0);
     assert_eq!(json["comparison"]["fit_range"][1].as_f64().unwrap(), 1.5e6);
 
-    let one = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
-        .args([
-            "ensemble".as_ref(),
-            "--reference".as_ref(),
-            runs[0].as_os_str(),
-        ])
-        .args([
-            "--candidate".as_ref(),
-            runs[0].as_os_str(),
-            runs[1].as_os_str(),
-        ])
-        .args(["--out".as_ref(), report.as_os_str()])
-        .output()
-        .unwrap();
+    let one = run_crush(&[
+        "ensemble".as_ref(),
+        "--reference".as_ref(),
+        runs[0].as_os_str(),
+        "--candidate".as_ref(),
+        runs[0].as_os_str(),
+        runs[1].as_os_str(),
+        "--out".as_ref(),
+        report.as_os_str(),
+    ]);
     assert!(!one.status.success());
     assert!(String::from_utf8_lossy(&one.stderr).contains("at least two runs"));
 
@@ -407,27 +409,20 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
         "--threads".as_ref(),
         "1".as_ref(),
     ]);
-    let mixed = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
-        .args([
-            "ensemble".as_ref(),
-            "--reference".as_ref(),
-            runs[0].as_os_str(),
-            runs[1].as_os_str(),
-        ])
-        .args([
-            "--candidate".as_ref(),
-            runs[0].as_os_str(),
-            other.as_os_str(),
-        ])
-        .args(["--fit-range-mpa", "0.5", "1.5"])
-        .args(["--out".as_ref(), report.as_os_str()])
-        .output()
-        .unwrap();
-    assert!(
-        mixed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&mixed.stderr)
-    );
+    let mixed = crush(&[
+        "ensemble".as_ref(),
+        "--reference".as_ref(),
+        runs[0].as_os_str(),
+        runs[1].as_os_str(),
+        "--candidate".as_ref(),
+        runs[0].as_os_str(),
+        other.as_os_str(),
+        "--fit-range-mpa".as_ref(),
+        "0.5".as_ref(),
+        "1.5".as_ref(),
+        "--out".as_ref(),
+        report.as_os_str(),
+    ]);
     assert!(
         String::from_utf8_lossy(&mixed.stderr).contains("not one scenario: they differ in sample")
     );

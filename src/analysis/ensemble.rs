@@ -54,6 +54,14 @@ impl Sample {
     fn variance_of_mean(&self) -> f64 {
         self.std_dev.powi(2) / self.count as f64
     }
+
+    /// Half-width of the 95 % interval of the mean, t₀.₉₇₅(n − 1) s / √n; `None` for
+    /// one value.
+    pub fn half_width_95(&self) -> Option<f64> {
+        (self.count > 1).then(|| {
+            t_quantile_975((self.count - 1) as f64) * self.std_dev / (self.count as f64).sqrt()
+        })
+    }
 }
 
 /// The difference of two means, candidate − reference, with its 95 % interval.
@@ -110,14 +118,10 @@ pub fn welch(reference: &Sample, candidate: &Sample) -> Option<Difference> {
 pub fn paired(pairs: &[(f64, f64)]) -> Option<Difference> {
     let differences: Vec<f64> = pairs.iter().map(|(r, c)| c - r).collect();
     let d = Sample::of(&differences)?;
-    if d.count < 2 {
-        return None;
-    }
-    let degrees_of_freedom = (d.count - 1) as f64;
     Some(Difference {
         delta: d.mean,
-        half_width: t_quantile_975(degrees_of_freedom) * d.std_dev / (d.count as f64).sqrt(),
-        degrees_of_freedom,
+        half_width: d.half_width_95()?,
+        degrees_of_freedom: (d.count - 1) as f64,
         unit_std_error: d.std_dev,
     })
 }

@@ -64,10 +64,21 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// The scenario, the summary and the seed of a run directory: from `scenario.json`
-/// (written by `crush run`) and `summary.json` if the directory has them, else from its
-/// checkpoint.
+/// The scenario, the summary and the seed of a run directory that has recorded at least
+/// one level: from `scenario.json` (written by `crush run`) and `summary.json` if the
+/// directory has them, else from its checkpoint.
 pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)> {
+    let (setup, summary, seed) =
+        read_run_files(dir).with_context(|| format!("reading {}", dir.display()))?;
+    ensure!(
+        !summary.stages.is_empty(),
+        "{}: no level recorded yet",
+        dir.display()
+    );
+    Ok((setup, summary, seed))
+}
+
+fn read_run_files(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)> {
     let scenario = dir.join(crate::SCENARIO_AS_RUN);
     if !scenario.exists() {
         let run = OedometerRun::resume(dir)?;
@@ -91,13 +102,7 @@ pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, 
 }
 
 fn read_row(dir: &Path) -> Result<Row> {
-    let (setup, summary, _) =
-        read_run(dir).with_context(|| format!("reading {}", dir.display()))?;
-    ensure!(
-        !summary.stages.is_empty(),
-        "{}: no level recorded yet",
-        dir.display()
-    );
+    let (setup, summary, _) = read_run(dir)?;
     let c = &summary.compression;
     let strength = &setup.strength;
     Ok(Row {

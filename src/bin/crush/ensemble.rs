@@ -148,13 +148,7 @@ struct Run {
 fn read_all(dirs: &[PathBuf]) -> Result<Vec<Run>> {
     dirs.iter()
         .map(|d| {
-            let (setup, summary, seed) =
-                read_run(d).with_context(|| format!("reading {}", d.display()))?;
-            ensure!(
-                !summary.stages.is_empty(),
-                "{}: no level recorded yet",
-                d.display()
-            );
+            let (setup, summary, seed) = read_run(d)?;
             Ok(Run {
                 setup,
                 summary,
@@ -378,7 +372,7 @@ fn names(dirs: &[PathBuf]) -> String {
 /// 0.01".
 #[cfg(feature = "plot")]
 fn plots(c: &EnsembleComparison, args: &EnsembleArgs) -> Result<()> {
-    use rapier_crush::analysis::ensemble::{t_quantile_975, Sample};
+    use rapier_crush::analysis::ensemble::Sample;
     use rapier_crush::io::{Plot, Series};
     let line =
         |label: &str,
@@ -392,11 +386,7 @@ fn plots(c: &EnsembleComparison, args: &EnsembleArgs) -> Result<()> {
                     .collect(),
             }
         };
-    // Half-width of the 95 % interval of one ensemble's mean.
-    let half = |s: &Sample| {
-        (s.count > 1)
-            .then(|| t_quantile_975((s.count - 1) as f64) * s.std_dev / (s.count as f64).sqrt())
-    };
+    let half = |s: &Sample| s.half_width_95();
     let means = Plot {
         title: "Mean compression lines of the two ensembles (95 % intervals of the means)".into(),
         x_label: "vertical stress σ (MPa)".into(),
