@@ -41,10 +41,17 @@ pub struct SizeRank {
 
 /// Groups diameters into ranks, largest first.
 pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
-    let mut d = diameters.to_vec();
-    d.sort_by(|a, b| b.total_cmp(a));
+    ranks_of(diameters).0
+}
+
+/// The 1 % ranks, largest first, and the rank of each diameter in input order.
+fn ranks_of(diameters: &[f64]) -> (Vec<SizeRank>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..diameters.len()).collect();
+    order.sort_by(|&a, &b| diameters[b].total_cmp(&diameters[a]));
     let mut ranks: Vec<SizeRank> = Vec::new();
-    for x in d {
+    let mut rank_of = vec![0; diameters.len()];
+    for i in order {
+        let x = diameters[i];
         match ranks.last_mut() {
             Some(r) if x >= r.diameter * 0.99 => r.count += 1,
             _ => ranks.push(SizeRank {
@@ -52,29 +59,48 @@ pub fn size_ranks(diameters: &[f64]) -> Vec<SizeRank> {
                 count: 1,
             }),
         }
+        rank_of[i] = ranks.len() - 1;
     }
-    ranks
+    (ranks, rank_of)
 }
 
-/// The size classes of the fractal fit, largest first. A monodisperse sample and its
-/// fragments lie on a ladder of sizes no finer than 2^{−1/3} (one halving of volume),
-/// and its [`size_ranks`] are the classes. A graded sample's sizes are continuous, its
-/// 1 % ranks hold one or two particles each and their counts do not grow with falling
-/// size, so the particles are pooled instead into geometric classes of ratio 2^{1/3}
-/// centred on d_max 2^{−k/3}, empty classes left out.
-pub fn fractal_classes(diameters: &[f64]) -> Vec<SizeRank> {
-    let ranks = size_ranks(diameters);
+/// The size classes of a packing: those of the fractal fit and of the contact
+/// statistics by size ([`crate::analysis::contact_statistics`]), so that "same size"
+/// means one thing in both.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SizeClasses {
+    /// The classes, largest first.
+    pub classes: Vec<SizeRank>,
+    /// The class (an index into `classes`) of each diameter, in input order.
+    pub class_of: Vec<usize>,
+}
+
+/// Sorts diameters (m) into size classes. A monodisperse sample and its fragments lie
+/// on a ladder of sizes no finer than 2^{−1/3} (one halving of volume), and its
+/// [`size_ranks`] are the classes. A graded sample's sizes are continuous, its 1 % ranks
+/// hold one or two particles each and their counts do not grow with falling size, so
+/// the particles are pooled instead into geometric classes of ratio 2^{1/3} centred on
+/// d_max 2^{−k/3}, empty classes left out.
+pub fn size_classes(diameters: &[f64]) -> SizeClasses {
+    let (ranks, rank_of) = ranks_of(diameters);
     let (Some(first), Some(last)) = (ranks.first(), ranks.last()) else {
-        return ranks;
+        return SizeClasses {
+            classes: ranks,
+            class_of: rank_of,
+        };
     };
     let step = 2f64.ln() / 3.0;
-    let class_of = |d: f64| ((first.diameter / d).ln() / step + 0.5).floor();
-    if ranks.len() as f64 <= class_of(last.diameter) + 1.0 {
-        return ranks;
+    let class_number = |d: f64| ((first.diameter / d).ln() / step + 0.5).floor();
+    if ranks.len() as f64 <= class_number(last.diameter) + 1.0 {
+        return SizeClasses {
+            classes: ranks,
+            class_of: rank_of,
+        };
     }
     let mut classes: Vec<(f64, SizeRank)> = Vec::new();
+    let mut class_of_rank = Vec::with_capacity(ranks.len());
     for r in &ranks {
-        let k = class_of(r.diameter);
+        let k = class_number(r.diameter);
         match classes.last_mut() {
             Some((kc, c)) if *kc == k => c.count += r.count,
             _ => classes.push((
@@ -85,8 +111,12 @@ pub fn fractal_classes(diameters: &[f64]) -> Vec<SizeRank> {
                 },
             )),
         }
+        class_of_rank.push(classes.len() - 1);
     }
-    classes.into_iter().map(|(_, c)| c).collect()
+    SizeClasses {
+        classes: classes.into_iter().map(|(_, c)| c).collect(),
+        class_of: rank_of.into_iter().map(|r| class_of_rank[r]).collect(),
+    }
 }
 
 /// A fractal-dimension fit.
@@ -105,9 +135,9 @@ pub struct FractalFit {
 /// Fits log N(L ≥ d) against log d over the evolved ranks: from the second-largest rank
 /// down to the last rank whose count still grows as size falls (the finer ranks have
 /// not evolved yet; the paper's Fig. 19 fits the same linear portion). The ranks are
-/// those of [`fractal_classes`]. `None` with fewer than three points.
+/// those of [`size_classes`]. `None` with fewer than three points.
 pub fn fractal_dimension(diameters: &[f64]) -> Option<FractalFit> {
-    let ranks = fractal_classes(diameters);
+    let ranks = size_classes(diameters).classes;
     if ranks.len() < 4 {
         return None;
     }
@@ -172,7 +202,12 @@ mod tests {
         let d: Vec<f64> = (0..6)
             .flat_map(|k| std::iter::repeat_n(2e-3 * 2f64.powf(-(k as f64) / 3.0), 10 + k))
             .collect();
-        assert_eq!(fractal_classes(&d), size_ranks(&d));
+        let classes = size_classes(&d);
+        assert_eq!(classes.classes, size_ranks(&d));
+        assert!(d
+            .iter()
+            .zip(&classes.class_of)
+            .all(|(&x, &k)| x == classes.classes[k].diameter));
     }
 
     #[test]

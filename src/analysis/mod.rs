@@ -13,6 +13,6 @@ pub use compression::{
 pub use contacts::{contact_statistics, ContactStatistics, RankContacts};
 pub use ensemble::{compare_ensembles, Compared, EnsembleComparison, Verdict};
 pub use grading::{
-    fractal_classes, fractal_dimension, percent_passing, size_ranks, standard_sieves, FractalFit,
-    SizeRank,
+    fractal_dimension, percent_passing, size_classes, size_ranks, standard_sieves, FractalFit,
+    SizeClasses, SizeRank,
 };
