@@ -313,7 +313,7 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
 /// `crush ensemble` on two runs compared with themselves: every level's means are the
 /// runs' own means, every difference, of the means and of the runs paired by seed, is
 /// exactly zero, and C_c is fitted over the range asked for. Fewer than two runs a side
-/// is refused, and a run of another sample is named in a warning.
+/// is refused, and a run of another sample and friction is named in a warning.
 #[test]
 fn an_ensemble_compared_with_itself_differs_by_nothing() {
     let dir = std::env::temp_dir().join(format!("crush-ensemble-{}", std::process::id()));
@@ -391,11 +391,13 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
     assert!(!one.status.success());
     assert!(String::from_utf8_lossy(&one.stderr).contains("at least two runs"));
 
-    // A run of another sample in one ensemble is named in a warning.
+    // A run of another sample and friction in one ensemble is named in a warning.
     let other_file = dir.join("other.json");
     std::fs::write(
         &other_file,
-        SMALL.replace("\"count\": 100", "\"count\": 90"),
+        SMALL
+            .replace("\"count\": 100", "\"count\": 90")
+            .replace("\"particle\": 0.5", "\"particle\": 0.4"),
     )
     .unwrap();
     let other = dir.join("other");
@@ -423,8 +425,7 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
         "--out".as_ref(),
         report.as_os_str(),
     ]);
-    assert!(
-        String::from_utf8_lossy(&mixed.stderr).contains("not one scenario: they differ in sample")
-    );
+    assert!(String::from_utf8_lossy(&mixed.stderr)
+        .contains("not one scenario: they differ in friction.particle, sample"));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -64,25 +64,41 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// What a run directory recorded, as the comparisons need it.
+pub(crate) struct RecordedRun {
+    /// The oedometer as run.
+    pub(crate) setup: OedometerSetup,
+    /// Its levels so far.
+    pub(crate) summary: OedometerSummary,
+    /// The seed of its positions and strengths.
+    pub(crate) seed: u64,
+    /// Particle–particle friction coefficient μ.
+    pub(crate) particle_friction: f64,
+}
+
 /// The scenario, the summary and the seed of a run directory that has recorded at least
 /// one level: from `scenario.json` (written by `crush run`) and `summary.json` if the
 /// directory has them, else from its checkpoint.
-pub(crate) fn read_run(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)> {
-    let (setup, summary, seed) =
-        read_run_files(dir).with_context(|| format!("reading {}", dir.display()))?;
+pub(crate) fn read_run(dir: &Path) -> Result<RecordedRun> {
+    let run = read_run_files(dir).with_context(|| format!("reading {}", dir.display()))?;
     ensure!(
-        !summary.stages.is_empty(),
+        !run.summary.stages.is_empty(),
         "{}: no level recorded yet",
         dir.display()
     );
-    Ok((setup, summary, seed))
+    Ok(run)
 }
 
-fn read_run_files(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)> {
+fn read_run_files(dir: &Path) -> Result<RecordedRun> {
     let scenario = dir.join(crate::SCENARIO_AS_RUN);
     if !scenario.exists() {
         let run = OedometerRun::resume(dir)?;
-        return Ok((run.setup().clone(), run.summary().clone(), run.seed()));
+        return Ok(RecordedRun {
+            setup: run.setup().clone(),
+            summary: run.summary().clone(),
+            seed: run.seed(),
+            particle_friction: run.solver().config().particle_friction,
+        });
     }
     let s = Scenario::from_file(&scenario)?;
     let Kind::Oedometer(spec) = &s.kind else {
@@ -98,11 +114,16 @@ fn read_run_files(dir: &Path) -> Result<(OedometerSetup, OedometerSummary, u64)>
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    Ok((setup, summary, s.common.seed))
+    Ok(RecordedRun {
+        setup,
+        summary,
+        seed: s.common.seed,
+        particle_friction: s.common.friction.particle,
+    })
 }
 
 fn read_row(dir: &Path) -> Result<Row> {
-    let (setup, summary, _) = read_run(dir)?;
+    let RecordedRun { setup, summary, .. } = read_run(dir)?;
     let c = &summary.compression;
     let strength = &setup.strength;
     Ok(Row {

@@ -5,12 +5,11 @@
 //! verdict against issue 4's tolerances (Δe ≤ 0.01 at any level, ΔC_c ≤ 0.03); see
 //! `rapier_crush::analysis::ensemble`.
 
-use crate::compare::read_run;
+use crate::compare::{read_run, RecordedRun};
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use rapier_crush::analysis::{compare_ensembles, Compared, EnsembleComparison, Verdict};
 use rapier_crush::io::write_json;
-use rapier_crush::scenario::OedometerSetup;
 use rapier_crush::scene::OedometerSummary;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -59,7 +58,7 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
             differences.join(", ")
         );
     }
-    let seeds = |runs: &[Run]| -> Vec<u64> { runs.iter().map(|r| r.seed).collect() };
+    let seeds = |runs: &[RecordedRun]| -> Vec<u64> { runs.iter().map(|r| r.seed).collect() };
     let pairs = seed_pairs(&seeds(&reference), &seeds(&candidate));
     let fit_range = match &args.fit_range_mpa {
         Some(r) => {
@@ -73,7 +72,7 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
         }
         None => default_fit_range(reference.iter().chain(&candidate).map(|r| &r.summary))?,
     };
-    let curves = |runs: &[Run]| -> Vec<Vec<(f64, f64)>> {
+    let curves = |runs: &[RecordedRun]| -> Vec<Vec<(f64, f64)>> {
         runs.iter().map(|r| loading_curve(&r.summary)).collect()
     };
     let (ref_curves, cand_curves) = (curves(&reference), curves(&candidate));
@@ -138,47 +137,46 @@ fn slices(curves: &[Vec<(f64, f64)>]) -> Vec<&[(f64, f64)]> {
     curves.iter().map(Vec::as_slice).collect()
 }
 
-/// One run directory as the comparison needs it.
-struct Run {
-    setup: OedometerSetup,
-    summary: OedometerSummary,
-    seed: u64,
-}
-
-fn read_all(dirs: &[PathBuf]) -> Result<Vec<Run>> {
-    dirs.iter()
-        .map(|d| {
-            let (setup, summary, seed) = read_run(d)?;
-            Ok(Run {
-                setup,
-                summary,
-                seed,
-            })
-        })
-        .collect()
+fn read_all(dirs: &[PathBuf]) -> Result<Vec<RecordedRun>> {
+    dirs.iter().map(|d| read_run(d)).collect()
 }
 
 /// Whether two runs agree in one setting.
-type SameSetting = fn(&OedometerSetup, &OedometerSetup) -> bool;
+type SameSetting = fn(&RecordedRun, &RecordedRun) -> bool;
 
 /// The settings that must agree for the two ensembles to be one scenario under two
-/// protocols and in which some run differs from the first reference run: the cell, the
-/// sample, the strengths and the load increment.
-fn scenario_differences(runs: &[&Run]) -> Vec<&'static str> {
-    let Some(first) = runs.first().map(|r| &r.setup) else {
+/// protocols and in which some run differs from the first reference run: the
+/// material, the particle friction, the cell, the sample, the strengths, how a grain is judged and how it
+/// breaks, and the load increment. A protocol may change the time step, the damping,
+/// the neighbour skins and the breakage interval, so those are not checked.
+fn scenario_differences(runs: &[&RecordedRun]) -> Vec<&'static str> {
+    let Some(first) = runs.first() else {
         return Vec::new();
     };
-    let checks: [(&'static str, SameSetting); 4] = [
-        ("oedometer", |a, b| a.geometry == b.geometry),
-        ("sample", |a, b| a.sample == b.sample),
-        ("strength", |a, b| a.strength == b.strength),
+    let checks: [(&'static str, SameSetting); 8] = [
+        ("materials", |a, b| {
+            let (a, b) = (&a.setup, &b.setup);
+            a.materials.get(a.material) == b.materials.get(b.material)
+        }),
+        ("friction.particle", |a, b| {
+            a.particle_friction == b.particle_friction
+        }),
+        ("oedometer", |a, b| a.setup.geometry == b.setup.geometry),
+        ("sample", |a, b| a.setup.sample == b.setup.sample),
+        ("strength", |a, b| a.setup.strength == b.setup.strength),
+        ("breakage.criterion", |a, b| {
+            a.setup.breakage.criterion == b.setup.breakage.criterion
+        }),
+        ("breakage.fragments", |a, b| {
+            a.setup.breakage.mechanism == b.setup.breakage.mechanism
+        }),
         ("loading.increment", |a, b| {
-            a.loading.increment == b.loading.increment
+            a.setup.loading.increment == b.setup.loading.increment
         }),
     ];
     checks
         .iter()
-        .filter(|(_, same)| runs.iter().any(|r| !same(first, &r.setup)))
+        .filter(|(_, same)| runs.iter().any(|r| !same(first, r)))
         .map(|(name, _)| *name)
         .collect()
 }
