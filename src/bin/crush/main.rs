@@ -104,7 +104,6 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             max_stress_mpa,
         } => {
-            set_threads(threads)?;
             let mut s = Scenario::from_file(&file)?;
             if let Some(seed) = seed {
                 s.common.seed = seed;
@@ -115,7 +114,8 @@ fn run(cli: Cli) -> Result<()> {
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
             create_run_dir(&dir)?;
             write_scenario_as_run(&file, &s, &dir)?;
-            run_scenario(&s, &dir).with_context(|| format!("running {}", file.display()))?;
+            in_threads(threads, || run_scenario(&s, &dir))
+                .with_context(|| format!("running {}", file.display()))?;
             println!("results in {}", dir.display());
             Ok(())
         }
@@ -124,7 +124,6 @@ fn run(cli: Cli) -> Result<()> {
             threads,
             max_stress_mpa,
         } => {
-            set_threads(threads)?;
             let mut run = OedometerRun::resume(&dir)?;
             if let Some(mpa) = max_stress_mpa {
                 run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
@@ -138,8 +137,7 @@ fn run(cli: Cli) -> Result<()> {
                 dir.display(),
                 run.summary().stages.len()
             );
-            let summary = run
-                .run(&dir, None, true)
+            let summary = in_threads(threads, || Ok(run.run(&dir, None, true)?))
                 .with_context(|| format!("resuming {}", dir.display()))?;
             report_oedometer(summary);
             println!("results in {}", dir.display());
@@ -273,6 +271,19 @@ fn report_oedometer(summary: &OedometerSummary) {
         summary.mass_error,
         summary.wall_time[0] + summary.wall_time[1]
     );
+}
+
+/// Runs `f` on a pool of `threads` workers (default: one per core), `f` itself on one
+/// of them. A loop that calls into rayon from outside its pool hands every parallel
+/// section to the workers and sleeps until they are done: two thread wake-ups per
+/// section, several sections per time step.
+fn in_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+    anyhow::ensure!(threads != Some(0), "--threads must be at least 1");
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("configuring the thread pool")?
+        .install(f)
 }
 
 fn set_threads(threads: Option<usize>) -> Result<()> {
