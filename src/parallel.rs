@@ -1,6 +1,12 @@
 //! Chunked loops that run on rayon's pool with the `parallel` feature and serially
 //! without it. Each chunk writes only its own slices, and every reduction happens in a
 //! fixed order afterwards, so results are identical for any thread count.
+//!
+//! A time step makes several of these calls. Called from a thread outside the pool,
+//! each one is handed to the pool's workers while the caller sleeps, two thread
+//! wake-ups per call; an application that steps a solver should run its loop inside
+//! the pool (`rayon::ThreadPool::install`), as `crush run` does. That made a level of
+//! 2,235–3,309 grains 1.54 times faster on two threads (`docs/benchmarks.md`).
 
 /// Calls `f(first_index_of_a, a_chunk, b_chunk)` over matching chunks of `a` (length
 /// `chunk_a`) and `b` (length `chunk_b`). `b` may be empty, in which case `f` receives
