@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 /// Contacts of one size class.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RankContacts {
-    /// The rank's diameter (m).
+    /// The class's diameter (m): its largest particle's for a rank of the fragment
+    /// ladder, the class centre d_max 2^{−k/3} for a graded sample.
     pub diameter: f64,
     /// Particles in the rank.
     pub particles: usize,

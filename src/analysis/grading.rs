@@ -83,15 +83,13 @@ pub struct SizeClasses {
 /// d_max 2^{−k/3}, empty classes left out.
 pub fn size_classes(diameters: &[f64]) -> SizeClasses {
     let (ranks, rank_of) = ranks_of(diameters);
-    let (Some(first), Some(last)) = (ranks.first(), ranks.last()) else {
-        return SizeClasses {
-            classes: ranks,
-            class_of: rank_of,
-        };
-    };
+    let top = ranks.first().map_or(0.0, |r| r.diameter);
     let step = 2f64.ln() / 3.0;
-    let class_number = |d: f64| ((first.diameter / d).ln() / step + 0.5).floor();
-    if ranks.len() as f64 <= class_number(last.diameter) + 1.0 {
+    let class_number = |d: f64| ((top / d).ln() / step + 0.5).floor();
+    let is_ladder = ranks
+        .last()
+        .is_none_or(|last| ranks.len() as f64 <= class_number(last.diameter) + 1.0);
+    if is_ladder {
         return SizeClasses {
             classes: ranks,
             class_of: rank_of,
@@ -106,7 +104,7 @@ pub fn size_classes(diameters: &[f64]) -> SizeClasses {
             _ => classes.push((
                 k,
                 SizeRank {
-                    diameter: first.diameter * (-k * step).exp(),
+                    diameter: top * (-k * step).exp(),
                     count: r.count,
                 },
             )),

@@ -17,6 +17,7 @@
 //! * `grid` (with `--checkpoint DIR`): the hierarchical grid's pair search alone on that
 //!   checkpoint's spheres, median of 41 searches per thread count.
 
+use crate::in_threads;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use rand::{Rng, SeedableRng};
@@ -87,7 +88,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("oedo620: pouring 620 grains (untimed)…");
         let poured = pour_620()?;
         for &t in &thread_counts {
-            for f in in_pool(t, || compress_620(poured.clone(), t))? {
+            for f in in_threads(Some(t), || compress_620(poured.clone(), t))? {
                 print_figure(&f);
                 figures.push(f);
             }
@@ -103,7 +104,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
         for &t in &thread_counts {
-            let f = in_pool(t, || {
+            let f = in_threads(Some(t), || {
                 hold(
                     pack.clone(),
                     "poly20k",
@@ -120,7 +121,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         if args.peer_packing.exists() {
             let pack = peer_20k(&args.peer_packing)?;
             for &t in &thread_counts {
-                let f = in_pool(t, || servo_window(pack.clone(), args.steps, t))?;
+                let f = in_threads(Some(t), || servo_window(pack.clone(), args.steps, t))?;
                 print_figure(&f);
                 figures.push(f);
             }
@@ -137,7 +138,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     ] {
         if wants(name) {
             eprintln!("{name}: settling {n} grains in a box (untimed)…");
-            for f in in_pool(1, || variants(n, dem_steps, rapier_steps))? {
+            for f in in_threads(Some(1), || variants(n, dem_steps, rapier_steps))? {
                 print_figure(&f);
                 figures.push(f);
             }
@@ -149,7 +150,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
         if wants("checkpoint") {
             for &t in &thread_counts {
-                let f = in_pool(t, || checkpoint_window(dir, args.steps, t))?;
+                let f = in_threads(Some(t), || checkpoint_window(dir, args.steps, t))?;
                 print_figure(&f);
                 figures.push(f);
             }
@@ -194,14 +195,6 @@ fn print_figure(f: &Figure) {
         f.candidates,
         f.list_builds
     );
-}
-
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("building a thread pool")?
-        .install(f)
 }
 
 fn contacts(dem: &DemSolver) -> usize {
@@ -714,7 +707,7 @@ fn grid_searches(dir: &std::path::Path, thread_counts: &[usize]) -> Result<()> {
     let search: Vec<f64> = p.radius.iter().map(|r| 1.1 * r).collect();
     for &t in thread_counts {
         let mut pairs = Vec::new();
-        let mut ms: Vec<f64> = in_pool(t, || {
+        let mut ms: Vec<f64> = in_threads(Some(t), || {
             Ok((0..GRID_SEARCHES)
                 .map(|_| {
                     let start = Instant::now();

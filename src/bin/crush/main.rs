@@ -146,10 +146,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Accuracy(args) => accuracy::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Ensemble(args) => ensemble::run(&args),
-        Command::Bench(args) => {
-            set_threads(args.threads)?;
-            bench::run(&args)
-        }
+        Command::Bench(args) => in_threads(args.threads, || bench::run(&args)),
     }
 }
 
@@ -277,22 +274,14 @@ fn report_oedometer(summary: &OedometerSummary) {
 /// of them. A loop that calls into rayon from outside its pool hands every parallel
 /// section to the workers and sleeps until they are done: two thread wake-ups per
 /// section, several sections per time step.
-fn in_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+pub(crate) fn in_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> Result<T> + Send,
+) -> Result<T> {
     anyhow::ensure!(threads != Some(0), "--threads must be at least 1");
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
         .context("configuring the thread pool")?
         .install(f)
-}
-
-fn set_threads(threads: Option<usize>) -> Result<()> {
-    if let Some(n) = threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .context("configuring the thread pool")?;
-    }
-    Ok(())
 }
