@@ -9,13 +9,21 @@
 //! 2,235–3,309 grains 1.54 times faster on two threads (`docs/benchmarks.md`).
 
 /// Calls `f(first_index_of_a, a_chunk, b_chunk)` over matching chunks of `a` (length
-/// `chunk_a`) and `b` (length `chunk_b`). `b` may be empty, in which case `f` receives
-/// empty slices for it.
-pub fn zip_chunks<A, B, F>(a: &mut [A], b: &mut [B], chunk_a: usize, chunk_b: usize, f: F)
+/// `chunk_a`) and `b` (length `chunk_b`) and returns what each call returned, in chunk
+/// order (nothing is allocated when that is `()`). `b` may be empty, in which case `f`
+/// receives empty slices for it.
+pub fn zip_chunks<A, B, R, F>(
+    a: &mut [A],
+    b: &mut [B],
+    chunk_a: usize,
+    chunk_b: usize,
+    f: F,
+) -> Vec<R>
 where
     A: Send,
     B: Send,
-    F: Fn(usize, &mut [A], &mut [B]) + Sync + Send,
+    R: Send,
+    F: Fn(usize, &mut [A], &mut [B]) -> R + Sync + Send,
 {
     #[cfg(feature = "parallel")]
     {
@@ -23,24 +31,29 @@ where
         if b.is_empty() {
             a.par_chunks_mut(chunk_a)
                 .enumerate()
-                .for_each(|(c, a)| f(c * chunk_a, a, &mut []));
+                .map(|(c, a)| f(c * chunk_a, a, &mut []))
+                .collect()
         } else {
             a.par_chunks_mut(chunk_a)
                 .zip(b.par_chunks_mut(chunk_b))
                 .enumerate()
-                .for_each(|(c, (a, b))| f(c * chunk_a, a, b));
+                .map(|(c, (a, b))| f(c * chunk_a, a, b))
+                .collect()
         }
     }
     #[cfg(not(feature = "parallel"))]
     {
         if b.is_empty() {
-            for (c, a) in a.chunks_mut(chunk_a).enumerate() {
-                f(c * chunk_a, a, &mut []);
-            }
+            a.chunks_mut(chunk_a)
+                .enumerate()
+                .map(|(c, a)| f(c * chunk_a, a, &mut []))
+                .collect()
         } else {
-            for (c, (a, b)) in a.chunks_mut(chunk_a).zip(b.chunks_mut(chunk_b)).enumerate() {
-                f(c * chunk_a, a, b);
-            }
+            a.chunks_mut(chunk_a)
+                .zip(b.chunks_mut(chunk_b))
+                .enumerate()
+                .map(|(c, (a, b))| f(c * chunk_a, a, b))
+                .collect()
         }
     }
 }

@@ -65,7 +65,10 @@ impl ContactLaw {
     ///
     /// `tangential` is the contact's tangential displacement; `None` means the contact
     /// carries no tangential force (frictionless), and then no history is kept at all.
-    #[inline]
+    ///
+    /// Forced inline: as a call from the DEM force loop, its result went back through
+    /// memory, and the loop ran 11–12 % slower (`docs/benchmarks.md`, session 11).
+    #[inline(always)]
     pub fn evaluate(
         &self,
         pair: &ContactPair,

@@ -5,9 +5,10 @@
 //! Why blocks: a block owns the loads of its particles. Its pairs are those whose first
 //! particle is in it; a pair whose second particle is in it too is scattered to both
 //! loads at once, while the load stays in cache. Only the pairs that reach into a later
-//! block leave their second half for a short pass afterwards. Particles are in Morton
-//! order, so those are few. The blocks do not depend on the number of threads, so
-//! neither do the sums.
+//! block leave their second half for a short pass afterwards, which runs block by block
+//! too: each block takes the crossing pairs that reach into it, in pair order. Particles
+//! are in Morton order, so those are few. The blocks do not depend on the number of
+//! threads, so neither do the sums.
 
 /// Particles per block. Fixed, so that the order of every sum is the same for any
 /// number of threads; small enough for 20,000 particles to make ten blocks.
@@ -18,8 +19,11 @@ pub const BLOCK_PARTICLES: usize = 2048;
 pub struct PairBlocks {
     /// Block b's pairs are `pair_start[b]..pair_start[b + 1]`.
     pair_start: Vec<usize>,
-    /// The pairs whose second particle lies in a later block than the first, ascending.
+    /// The pairs whose second particle lies in a later block than the first, grouped by
+    /// the block of the second particle and ascending within each group.
     crossing: Vec<u32>,
+    /// The group of block b is `crossing[crossing_start[b]..crossing_start[b + 1]]`.
+    crossing_start: Vec<usize>,
     n_particles: usize,
 }
 
@@ -30,15 +34,22 @@ impl PairBlocks {
         let pair_start = (0..=n_blocks)
             .map(|b| pairs.partition_point(|&[i, _]| (i as usize) < b * BLOCK_PARTICLES))
             .collect();
-        let crossing = (0..pairs.len() as u32)
+        let block_of = |k: u32| pairs[k as usize].map(|x| x as usize / BLOCK_PARTICLES);
+        let mut crossing: Vec<u32> = (0..pairs.len() as u32)
             .filter(|&k| {
-                let [i, j] = pairs[k as usize];
-                i as usize / BLOCK_PARTICLES != j as usize / BLOCK_PARTICLES
+                let [a, b] = block_of(k);
+                a != b
             })
+            .collect();
+        // Stable, so that each group keeps the pair order.
+        crossing.sort_by_key(|&k| block_of(k)[1]);
+        let crossing_start = (0..=n_blocks)
+            .map(|b| crossing.partition_point(|&k| block_of(k)[1] < b))
             .collect();
         Self {
             pair_start,
             crossing,
+            crossing_start,
             n_particles,
         }
     }
@@ -65,9 +76,11 @@ impl PairBlocks {
         (particles, self.pair_start[b]..self.pair_start[b + 1])
     }
 
-    /// The pairs that reach from one block into a later one, ascending.
-    pub fn crossing(&self) -> impl Iterator<Item = usize> + '_ {
-        self.crossing.iter().map(|&k| k as usize)
+    /// The pairs that reach from an earlier block into block b, ascending.
+    pub fn crossing_into(&self, b: usize) -> impl Iterator<Item = usize> + '_ {
+        self.crossing[self.crossing_start[b]..self.crossing_start[b + 1]]
+            .iter()
+            .map(|&k| k as usize)
     }
 }
 
@@ -81,23 +94,30 @@ mod tests {
         let pairs = [
             [0, 1],
             [0, b],
+            [1, 2 * b + 3],
+            [2, b + 4],
             [3, 4],
             [b, b + 1],
             [b + 2, 2 * b],
+            [b + 3, 2 * b + 2],
             [2 * b, 2 * b + 1],
         ];
         let blocks = PairBlocks::build(&pairs, 2 * BLOCK_PARTICLES + 5);
         assert!(blocks.matches(pairs.len(), 2 * BLOCK_PARTICLES + 5));
         assert_eq!(blocks.len(), 3);
-        assert_eq!(blocks.block(0), (0..BLOCK_PARTICLES, 0..3));
+        assert_eq!(blocks.block(0), (0..BLOCK_PARTICLES, 0..5));
         assert_eq!(
             blocks.block(1),
-            (BLOCK_PARTICLES..2 * BLOCK_PARTICLES, 3..5)
+            (BLOCK_PARTICLES..2 * BLOCK_PARTICLES, 5..8)
         );
         assert_eq!(
             blocks.block(2),
-            (2 * BLOCK_PARTICLES..2 * BLOCK_PARTICLES + 5, 5..6)
+            (2 * BLOCK_PARTICLES..2 * BLOCK_PARTICLES + 5, 8..9)
         );
-        assert_eq!(blocks.crossing().collect::<Vec<_>>(), [1, 4]);
+        // Grouped by the block they reach into, in pair order within each group.
+        let into = |b| blocks.crossing_into(b).collect::<Vec<_>>();
+        assert_eq!(into(0), Vec::<usize>::new());
+        assert_eq!(into(1), [1, 3]);
+        assert_eq!(into(2), [2, 6, 7]);
     }
 }

@@ -36,12 +36,25 @@ impl PairList {
     /// Whether any particle has used up its skin since the last build, by moving or by
     /// growing (radius expansion), or the particle set has changed size.
     pub fn is_stale(&self, position: &[Vector], radius: &[f64]) -> bool {
-        position.len() != self.reference.len()
+        !self.tracks(position.len())
             || any_index(position.len(), CHEAP_CHUNK, |i| {
-                let growth = radius[i] - self.reference_radius[i];
-                let budget = self.skin[i] - growth.max(0.0);
-                budget < 0.0 || (position[i] - self.reference[i]).norm_squared() > budget * budget
+                self.has_used_skin(i, &position[i], radius[i])
             })
+    }
+
+    /// Whether the list was built for `n` particles, so that [`Self::has_used_skin`]
+    /// may be asked of each of them.
+    pub fn tracks(&self, n: usize) -> bool {
+        self.reference.len() == n
+    }
+
+    /// Whether particle `i`, now at `x` (m) with radius `r` (m), has moved or grown past
+    /// its skin since the last build. `i` must be below the `n` that [`Self::tracks`].
+    #[inline]
+    pub fn has_used_skin(&self, i: usize, x: &Vector, r: f64) -> bool {
+        let growth = r - self.reference_radius[i];
+        let budget = self.skin[i] - growth.max(0.0);
+        budget < 0.0 || (x - self.reference[i]).norm_squared() > budget * budget
     }
 
     /// Rebuilds the list. `skin[i]` is particle i's skin (m). Tangential history of pairs

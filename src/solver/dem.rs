@@ -13,7 +13,7 @@ use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairList, SearchStats, WallList};
+use crate::neighbor::{PairList, SearchStats, WallList, BLOCK_PARTICLES};
 use crate::parallel::{for_each_task, max_index, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
@@ -29,8 +29,10 @@ const BLOCKED_MIN_PAIRS: usize = 16_384;
 const PARTICLE_CHUNK: usize = 1024;
 /// Below this many particles a kick or a drift runs as one work item: each particle
 /// costs a few ns, and waking a second thread every step would cost more than it saves
-/// (2,200 particles ran slower on two threads than on one with chunks of 1,024).
-const SERIAL_BELOW: usize = 8192;
+/// (2,200 particles ran slower on two threads than on one with chunks of 1,024). Since
+/// the run loop runs inside the pool and the drift also tests the skins, 5,719 particles
+/// ran 12 % faster on two threads with this at 4,096 than at 8,192 (session 11).
+const SERIAL_BELOW: usize = 4096;
 /// The same for wall candidates, each as dear as a contact.
 const WALL_SERIAL_BELOW: usize = 1024;
 /// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
@@ -267,6 +269,7 @@ impl DemSolver {
         }
         if !self.forces_valid {
             self.compute_forces();
+            self.stability_limit = self.contact_limit();
         }
         // New particles (fragments above all) can bring contacts far stiffer than the
         // Rayleigh time assumes: check them before the first step integrates them.
@@ -354,21 +357,20 @@ impl DemSolver {
         self.prepare();
         let dt = self.dt;
         self.kick(0.5 * dt);
-        self.drift(dt);
+        let used_skin = self.drift(dt);
         for wall in &mut self.walls {
             let dx = wall.velocity * dt;
             wall.shape.translate(&dx);
         }
         self.time += dt;
-        if self
-            .list
-            .is_stale(&self.particles.position, &self.particles.radius)
-            || self.walls_near.is_stale(&self.walls)
-        {
+        if used_skin || self.walls_near.is_stale(&self.walls) {
             self.rebuild_lists();
         }
         self.compute_forces();
-        self.kick(0.5 * dt);
+        // The second half kick reads every load and inertia anyway, so it measures the
+        // stability limit of the new forces on the way (one pass over the particles
+        // fewer than `contact_limit`, with the same maximum).
+        self.stability_limit = limit_of_omega2(self.kick(0.5 * dt));
         self.guard_step();
         self.steps += 1;
     }
@@ -621,22 +623,30 @@ impl DemSolver {
     }
 
     /// Half kick: v += (h / m) F, ω += (h / I) T, with PFC local damping if enabled.
-    fn kick(&mut self, h: f64) {
+    /// Returns the largest contact frequency squared of the loads it applied (1/s²),
+    /// as [`Self::contact_limit`] measures it.
+    fn kick(&mut self, h: f64) -> f64 {
         let alpha = self.config.damping.local_alpha();
         let p = &mut self.particles;
         let (mass, scale, radius, load) = (&p.mass, &p.mass_scale, &p.radius, &self.load);
         let chunk = work_item(p.len(), SERIAL_BELOW, PARTICLE_CHUNK);
-        zip_chunks(
+        let omega2 = zip_chunks(
             &mut p.velocity,
             &mut p.angular_velocity,
             chunk,
             chunk,
             |first, vel, ang| {
+                let mut omega2_max = 0.0_f64;
                 for (k, (v, w)) in vel.iter_mut().zip(ang.iter_mut()).enumerate() {
                     let i = first + k;
                     let m = mass[i] * scale[i];
                     let inertia = 0.4 * m * radius[i] * radius[i];
-                    let Load { force, torque, .. } = load[i];
+                    let Load {
+                        force,
+                        torque,
+                        stiffness,
+                    } = load[i];
+                    omega2_max = omega2_max.max(contact_omega2(stiffness, m));
                     let (force, torque) = if alpha > 0.0 {
                         (
                             local_damping(force, v, alpha),
@@ -648,24 +658,35 @@ impl DemSolver {
                     *v += force * (h / m);
                     *w += torque * (h / inertia);
                 }
+                omega2_max
             },
         );
+        omega2.into_iter().fold(0.0, f64::max)
     }
 
-    fn drift(&mut self, dt: f64) {
+    /// Drift: x += v dt. Returns whether some particle has now used up its skin, so
+    /// that the pair list must be rebuilt (the test of [`PairList::is_stale`], made on
+    /// the way instead of in a second pass over the positions).
+    fn drift(&mut self, dt: f64) -> bool {
         let p = &mut self.particles;
-        let velocity = &p.velocity;
-        zip_chunks(
+        let (velocity, radius, list) = (&p.velocity, &p.radius, &self.list);
+        let tracked = list.tracks(velocity.len());
+        let used_skin = zip_chunks(
             &mut p.position,
             &mut [] as &mut [()],
             work_item(velocity.len(), SERIAL_BELOW, PARTICLE_CHUNK),
             0,
             |first, pos, _| {
+                let mut used = false;
                 for (k, x) in pos.iter_mut().enumerate() {
-                    *x += velocity[first + k] * dt;
+                    let i = first + k;
+                    *x += velocity[i] * dt;
+                    used |= tracked && list.has_used_skin(i, x, radius[i]);
                 }
+                used
             },
         );
+        !tracked || used_skin.contains(&true)
     }
 
     /// Evaluates every contact force, then each particle's load and each wall's force.
@@ -682,7 +703,6 @@ impl DemSolver {
         for (&[_, w], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
             self.walls[w as usize].force -= s.force;
         }
-        self.stability_limit = self.contact_limit();
         self.forces_valid = true;
     }
 
@@ -702,8 +722,10 @@ impl DemSolver {
 
     /// The pair forces block by block (see [`crate::neighbor::PairBlocks`]), blocks in
     /// parallel: each block evaluates its pairs and adds them to the loads it owns at
-    /// once; the second halves of the pairs that cross into a later block are added
-    /// afterwards, in pair order. Every sum has a fixed order, whatever the threads.
+    /// once. A second parallel pass over the blocks then adds to each block's loads the
+    /// second halves of the pairs that cross into it, in pair order, and then its
+    /// particles' wall forces, in entry order. Every particle's sum has the order it
+    /// would have in one pass over all pairs and then all walls, whatever the threads.
     fn compute_blocked(&mut self) {
         // The outputs are moved out for the loop so that the kernel can borrow the rest
         // of the solver (O(1), no copy).
@@ -717,17 +739,33 @@ impl DemSolver {
         let (pairs, g) = (&self.list.pairs, self.config.gravity);
         let tasks = block_tasks(blocks, &mut load, pairs, &mut states, &mut history);
         for_each_task(tasks, |task| force_block(&ctx, g, task));
-        for k in blocks.crossing() {
-            let state = &states[k];
-            if state.overlap > 0.0 {
-                let j = pairs[k][1] as usize;
-                load[j].add_pair(state, self.particles.radius[j], false);
-            }
-        }
+        let (radius, entries) = (&self.particles.radius, &self.walls_near.entries);
+        let wall_state = &self.wall_state;
+        zip_chunks(
+            &mut load,
+            &mut [] as &mut [()],
+            BLOCK_PARTICLES,
+            0,
+            |first, loads, _| {
+                for k in blocks.crossing_into(first / BLOCK_PARTICLES) {
+                    let state = &states[k];
+                    if state.overlap > 0.0 {
+                        let j = pairs[k][1] as usize;
+                        loads[j - first].add_pair(state, radius[j], false);
+                    }
+                }
+                let end = first + loads.len();
+                let lo = entries.partition_point(|&[i, _]| (i as usize) < first);
+                let hi = entries.partition_point(|&[i, _]| (i as usize) < end);
+                for (&[i, _], s) in entries[lo..hi].iter().zip(&wall_state[lo..hi]) {
+                    let i = i as usize;
+                    loads[i - first].add_wall(s, radius[i]);
+                }
+            },
+        );
         self.pair_state = states;
         self.list.history = history;
         self.load = load;
-        self.add_wall_loads();
     }
 
     /// The one-block path: each pair's force is added to both particles as soon as it
@@ -941,7 +979,9 @@ impl PairContext<'_> {
         let dist2 = d.norm_squared();
         let reach = ri + rj;
         if dist2 >= reach * reach {
-            if let Some(xi) = xi {
+            // Most apart pairs have no history left to clear: only test it, so that
+            // their cache lines are not written back every step.
+            if let Some(xi) = xi.filter(|xi| **xi != Vector::zeros()) {
                 *xi = Vector::zeros();
             }
             return None;
@@ -983,7 +1023,9 @@ impl PairContext<'_> {
 
     /// The part of a sibling pair's overlap that does not act (m): their initial overlap
     /// in excess of the family's allowance (energy-capped release). 0 for other pairs.
-    #[inline]
+    /// Forced inline, as [`Self::sibling_scale`]: as a call, the test of a flag that is
+    /// false in most runs cost about 0.7 % of a step.
+    #[inline(always)]
     fn sibling_reference(&self, i: usize, j: usize) -> f64 {
         if !self.siblings(i, j) {
             return 0.0;
@@ -996,7 +1038,7 @@ impl PairContext<'_> {
     /// The factor on the force between two fragments of the same parent: a ramp from 0
     /// to 1 over the release time after their birth, so that their initial overlap is
     /// released gradually instead of as a pressure spike. 1 for any other pair.
-    #[inline]
+    #[inline(always)]
     fn sibling_scale(&self, i: usize, j: usize) -> f64 {
         if self.release <= 0.0 || !self.siblings(i, j) {
             return 1.0;
@@ -1167,7 +1209,8 @@ mod tests {
     use crate::contact_law::Damping;
 
     /// A cubic lattice of touching, spinning, moving spheres: every face neighbour in
-    /// contact, with friction, so that both force paths have work and history to do.
+    /// contact, with friction, so that both force paths have work and history to do;
+    /// its bottom layer is pressed 1 µm into a plane, so that they add wall loads too.
     fn lattice(side: usize) -> DemSolver {
         let quartz = Material::new(28e9, 0.25, 2650.0);
         let config = DemConfig::default()
@@ -1184,6 +1227,10 @@ mod tests {
                 ..Sphere::at_rest(x, 1e-3, 0)
             });
         }
+        dem.add_wall(Wall::new(crate::WallShape::Plane {
+            point: Vector::new(0.0, 0.0, -0.999e-3),
+            normal: Vector::z(),
+        }));
         dem.prepare();
         dem
     }
@@ -1195,15 +1242,19 @@ mod tests {
         let (mut blocked, mut single) = (dem.clone(), dem.clone());
         blocked.compute_blocked();
         single.compute_and_scatter();
-        let crossing_contacts = blocked
-            .list
-            .blocks()
-            .crossing()
+        let blocks = blocked.list.blocks();
+        let crossing_contacts = (0..blocks.len())
+            .flat_map(|b| blocks.crossing_into(b))
             .filter(|&k| blocked.pair_state[k].overlap > 0.0)
             .count();
         assert!(
             crossing_contacts > 100,
             "{crossing_contacts} contacts cross blocks"
+        );
+        let wall_contacts = blocked.wall_state.iter().filter(|s| s.overlap > 0.0);
+        assert!(
+            wall_contacts.count() >= 400,
+            "the whole bottom layer on the plane"
         );
         let scale = single
             .load
