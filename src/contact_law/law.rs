@@ -66,8 +66,9 @@ impl ContactLaw {
     /// `tangential` is the contact's tangential displacement; `None` means the contact
     /// carries no tangential force (frictionless), and then no history is kept at all.
     ///
-    /// Forced inline: as a call from the DEM force loop, its result went back through
-    /// memory, and the loop ran 11–12 % slower (`docs/benchmarks.md`, session 11).
+    /// Forced inline: the compiler kept it a call from the DEM force loop, whose result
+    /// then went back through the stack; reloading it was the loop's hottest
+    /// instruction in a profile (13 % of its samples, `docs/benchmarks.md`).
     #[inline(always)]
     pub fn evaluate(
         &self,
