@@ -13,11 +13,12 @@ use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairList, SearchStats, WallList, BLOCK_PARTICLES};
+use crate::neighbor::{PairBlocks, PairList, SearchStats, WallList};
 use crate::parallel::{for_each_task, max_index, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
 /// Particle–wall candidates per parallel work item.
 const WALL_CHUNK: usize = 512;
@@ -490,7 +491,7 @@ impl DemSolver {
     /// min(δ₀, δ_a) of their initial overlap δ₀, where δ_a makes the Hertz energy of the
     /// family equal to `energy` (J), the energy its parent stored in its contacts.
     /// Infinite when the full overlaps store no more than that.
-    fn sibling_allowance(&self, family: std::ops::Range<usize>, energy: f64) -> f64 {
+    fn sibling_allowance(&self, family: Range<usize>, energy: f64) -> f64 {
         let p = &self.particles;
         let nm = self.materials.len();
         let mut pairs = Vec::new();
@@ -741,28 +742,21 @@ impl DemSolver {
         for_each_task(tasks, |task| force_block(&ctx, g, task));
         let (radius, entries) = (&self.particles.radius, &self.walls_near.entries);
         let wall_state = &self.wall_state;
-        zip_chunks(
-            &mut load,
-            &mut [] as &mut [()],
-            BLOCK_PARTICLES,
-            0,
-            |first, loads, _| {
-                for k in blocks.crossing_into(first / BLOCK_PARTICLES) {
-                    let state = &states[k];
-                    if state.overlap > 0.0 {
-                        let j = pairs[k][1] as usize;
-                        loads[j - first].add_pair(state, radius[j], false);
-                    }
+        for_each_task(block_loads(blocks, &mut load), |(b, particles, loads)| {
+            for k in blocks.crossing_into(b) {
+                let state = &states[k];
+                if state.overlap > 0.0 {
+                    let j = pairs[k][1] as usize;
+                    loads[j - particles.start].add_pair(state, radius[j], false);
                 }
-                let end = first + loads.len();
-                let lo = entries.partition_point(|&[i, _]| (i as usize) < first);
-                let hi = entries.partition_point(|&[i, _]| (i as usize) < end);
-                for (&[i, _], s) in entries[lo..hi].iter().zip(&wall_state[lo..hi]) {
-                    let i = i as usize;
-                    loads[i - first].add_wall(s, radius[i]);
-                }
-            },
-        );
+            }
+            let lo = entries.partition_point(|&[i, _]| (i as usize) < particles.start);
+            let hi = entries.partition_point(|&[i, _]| (i as usize) < particles.end);
+            for (&[i, _], s) in entries[lo..hi].iter().zip(&wall_state[lo..hi]) {
+                let i = i as usize;
+                loads[i - particles.start].add_wall(s, radius[i]);
+            }
+        });
         self.pair_state = states;
         self.list.history = history;
         self.load = load;
@@ -839,7 +833,7 @@ fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
 /// One block of the blocked force loop: the loads of its particles, and its pairs with
 /// their states and tangential histories (the histories empty without friction).
 struct BlockTask<'a> {
-    particles: std::ops::Range<usize>,
+    particles: Range<usize>,
     load: &'a mut [Load],
     pairs: &'a [[u32; 2]],
     states: &'a mut [PairState],
@@ -872,20 +866,34 @@ fn force_block(ctx: &PairContext<'_>, g: Vector, task: BlockTask<'_>) {
     }
 }
 
+/// Cuts the loads into the blocks' disjoint pieces: each block's index, particle range
+/// and loads.
+fn block_loads<'a>(
+    blocks: &PairBlocks,
+    mut load: &'a mut [Load],
+) -> Vec<(usize, Range<usize>, &'a mut [Load])> {
+    (0..blocks.len())
+        .map(|b| {
+            let particles = blocks.block(b).0;
+            let (l, rest) = std::mem::take(&mut load).split_at_mut(particles.len());
+            load = rest;
+            (b, particles, l)
+        })
+        .collect()
+}
+
 /// Cuts the loads, pairs, pair states and histories into the blocks' disjoint pieces.
 fn block_tasks<'a>(
-    blocks: &crate::neighbor::PairBlocks,
-    mut load: &'a mut [Load],
+    blocks: &PairBlocks,
+    load: &'a mut [Load],
     pairs: &'a [[u32; 2]],
     mut states: &'a mut [PairState],
     mut history: &'a mut [Vector],
 ) -> Vec<BlockTask<'a>> {
     let with_history = !history.is_empty();
     let mut tasks = Vec::with_capacity(blocks.len());
-    for b in 0..blocks.len() {
-        let (particles, range) = blocks.block(b);
-        let (l, rest) = std::mem::take(&mut load).split_at_mut(particles.len());
-        load = rest;
+    for (b, particles, l) in block_loads(blocks, load) {
+        let range = blocks.block(b).1;
         let (s, rest) = std::mem::take(&mut states).split_at_mut(range.len());
         states = rest;
         let h = if with_history {
