@@ -223,3 +223,18 @@ fn a_skin_floor_outside_zero_to_one_is_rejected() {
         assert!(msg.contains(why), "{msg}");
     }
 }
+
+#[test]
+fn a_negative_skin_cap_is_rejected() {
+    let cap = |c: &str| {
+        with(
+            "\"duration\"",
+            &format!("\"neighbor\": {{ \"skin_floor\": 0.25, \"skin_cap\": {c} }}, \"duration\""),
+        )
+    };
+    let s = Scenario::from_json(&cap("1.0")).unwrap();
+    assert_eq!(s.common.dem_config().skin_cap, 1.0);
+    let (field, msg) = error_of(&cap("-1"));
+    assert_eq!(field, "neighbor.skin_cap", "{msg}");
+    assert!(msg.contains("≥ 0"), "{msg}");
+}

@@ -325,6 +325,45 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
     );
 }
 
+#[test]
+fn a_skin_cap_keeps_a_crowd_of_fines_to_its_real_neighbours() {
+    // 216 fines of 5 µm radius on a 12 µm lattice in the void at a cell centre of the
+    // converging cloud: the debris of a cascade in one contact. The floor gives each
+    // fine a skin of about 13 µm, so a fine lists every other fine within 36 µm; capped
+    // at its own radius, only those within 20 µm. Every contact must still be listed at
+    // every step, and the crowd must list several times fewer pairs.
+    let mut grains = cloud(19, 600);
+    grains.prepare();
+    let dt = TimeStep::Fixed(grains.dt());
+    let run = |cap: f64| {
+        let mut dem = cloud(19, 600);
+        dem.set_config(
+            dem.config()
+                .with_skin_floor(0.25)
+                .with_skin_cap(cap)
+                .with_time_step(dt),
+        );
+        let centre = Vector::repeat(2.5 * 2.05e-3);
+        for k in 0..216 {
+            let (i, j, l) = (k % 6, (k / 6) % 6, k / 36);
+            let offset = Vector::new(i as f64, j as f64, l as f64) - Vector::repeat(2.5);
+            let fine = 2 * k + 1;
+            dem.particles_mut().radius[fine] = 5e-6;
+            dem.particles_mut().position[fine] = centre + offset * 12e-6;
+            dem.set_velocity(fine, Vector::zeros());
+        }
+        dem.step();
+        let pairs = dem.neighbor_stats().0.found;
+        builds_listing_every_contact(dem, &format!("skin cap {cap}"));
+        pairs
+    };
+    let (capped, uncapped) = (run(1.0), run(0.0));
+    assert!(
+        3 * capped < uncapped,
+        "{capped} listed pairs with the cap, {uncapped} without"
+    );
+}
+
 /// A fine caught in a grain's wall contact can lie wholly inside the wall, and is then
 /// buried, not escaped: a 1 mm-radius grain pressed 10 µm into the floor (the overlap a
 /// 60 N wall contact at 30 MPa gives) with a 0.5 µm fragment 2 µm below the floor's

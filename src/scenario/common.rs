@@ -68,6 +68,10 @@ pub struct NeighborSpec {
     /// (default) ties them to the smallest particle (`DemConfig::skin_floor`).
     #[serde(default)]
     pub skin_floor: f64,
+    /// Largest skin as a multiple of the particle's own radius, ≥ 0; 0 (default) sets
+    /// no cap (`DemConfig::skin_cap`).
+    #[serde(default)]
+    pub skin_cap: f64,
 }
 
 /// The fields every scenario kind has.
@@ -157,6 +161,7 @@ impl Common {
                 format!("is a fraction of the mean radius and must be at most 1, got {floor}"),
             ));
         }
+        non_negative("neighbor.skin_cap", self.neighbor.skin_cap)?;
         Ok(())
     }
 
@@ -209,7 +214,8 @@ impl Common {
             .with_damping(self.damping)
             .with_friction(self.friction.particle)
             .with_time_step(time_step)
-            .with_skin_floor(self.neighbor.skin_floor);
+            .with_skin_floor(self.neighbor.skin_floor)
+            .with_skin_cap(self.neighbor.skin_cap);
         if let Some(ds) = self.time_step.density_scaling {
             c = c.with_density_scaling(ds.target_dt);
         }

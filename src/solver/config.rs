@@ -52,6 +52,18 @@ pub struct DemConfig {
     /// with and without it differ by round-off and then chaotically.
     #[serde(default)]
     pub skin_floor: f64,
+    /// Largest skin of a particle as a multiple of its own radius, applied after the
+    /// floor and the speed term; 0 (default) sets no cap. The floor gives a 1 µm fine
+    /// the skin of a 100 µm one, and a crowd of such fines (the debris of a cascade in
+    /// one contact) then lists every pair within it: 1,181 fines under 10 µm took a
+    /// list from 16,848 to 481,134 pairs on 6,608 particles and stalled a level. With a
+    /// cap c, a fine's skin reaches at most c times its own radius beyond its surface,
+    /// so it lists only its real neighbourhood; c = 1 suits the scaled silica run
+    /// (`docs/benchmarks.md`). Only the lists change, never a contact, but rebuilds at
+    /// other moments reorder the particles, so runs with and without it part by
+    /// round-off.
+    #[serde(default)]
+    pub skin_cap: f64,
     /// Fragment release time (s): the force between two fragments of the same parent
     /// ramps from 0 to its full value over this time after the breakage, which spreads
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
@@ -80,6 +92,7 @@ impl Default for DemConfig {
             skin_fraction: 0.1,
             skin_steps: default_skin_steps(),
             skin_floor: 0.0,
+            skin_cap: 0.0,
             fragment_release_time: 0.0,
             energy_capped_release: false,
             spatial_sort: true,
@@ -145,6 +158,11 @@ impl DemConfig {
     /// Sets the floor of the base skins as a fraction of the mean radius (0: off).
     pub fn with_skin_floor(mut self, floor: f64) -> Self {
         self.skin_floor = floor;
+        self
+    }
+    /// Sets the largest skin as a multiple of each particle's radius (0: no cap).
+    pub fn with_skin_cap(mut self, cap: f64) -> Self {
+        self.skin_cap = cap;
         self
     }
 }

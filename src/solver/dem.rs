@@ -599,7 +599,7 @@ impl DemSolver {
             (0.0, 2.0 * r_min)
         };
         let reach = self.config.skin_steps * self.dt;
-        let skin: Vec<f64> = p
+        let mut skin: Vec<f64> = p
             .radius
             .iter()
             .zip(&p.velocity)
@@ -608,6 +608,16 @@ impl DemSolver {
                 (v.norm() * reach).max(base).min(MAX_SKIN_GROWTH * base)
             })
             .collect();
+        // Any wall skin keeps the wall lists exact (a particle is listed within its own
+        // skin plus the wall's); it is taken before the cap, so that capped fines do not
+        // make the moving platen rebuild every list every few steps.
+        let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
+        let cap = self.config.skin_cap;
+        if cap > 0.0 {
+            for (s, &r) in skin.iter_mut().zip(&p.radius) {
+                *s = s.min(cap * r);
+            }
+        }
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .rebuild(&p.position, &p.radius, &p.id, &skin, with_history);
@@ -615,7 +625,6 @@ impl DemSolver {
         self.pair_state
             .resize(self.list.len(), PairState::default());
         let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
-        let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
         self.walls_near
             .rebuild(p, &skin, wall_skin, &self.walls, wall_history);
         self.wall_state.clear();
