@@ -258,7 +258,7 @@ fn resuming_without_a_checkpoint_names_the_file() {
 
 /// `crush run` leaves the scenario as run (with the `--seed` and `--max-stress-mpa`
 /// overrides) in the run directory, so `crush compare` still reads the directory once
-/// its checkpoint is gone.
+/// its checkpoint is gone, and still does with a summary of the first builds.
 #[test]
 fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let dir = std::env::temp_dir().join(format!("crush-scenario-as-run-{}", std::process::id()));
@@ -306,6 +306,27 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     assert_eq!(
         e_last.parse::<f64>().unwrap(),
         summary.stages.last().unwrap().voids_ratio
+    );
+
+    // The first builds' summaries did not record passes or time-step reductions; such
+    // a run still compares, with the same voids ratio.
+    let mut old: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    for stage in old["stages"].as_array_mut().unwrap() {
+        let stage = stage.as_object_mut().unwrap();
+        assert!(stage.remove("passes").is_some() && stage.remove("time_step_reductions").is_some());
+    }
+    std::fs::write(run_dir.join("summary.json"), old.to_string()).unwrap();
+    crush(&[
+        "compare".as_ref(),
+        run_dir.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("compare.csv")).unwrap(),
+        table
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -46,13 +46,17 @@ pub struct Stage {
     pub time_step: f64,
     /// Whether the level settled (stress held, no breakage in the last pass).
     pub converged: bool,
-    /// Breakage passes the level took (each `breakage.interval` of simulated time).
+    /// Breakage passes the level took (each `breakage.interval` of simulated time); 0 in
+    /// the summaries of the first builds, which did not record it.
+    #[serde(default)]
     pub passes: u32,
     /// The deepest particle–wall overlap δ/r seen at any step of the level: a check that
     /// fragments released against a platen stay well short of its surface.
     pub deepest_wall_overlap: f64,
     /// Times during the level the step was lowered below the rule's value to stay under
-    /// the contacts' stability limit (fragments' large overlaps are stiff).
+    /// the contacts' stability limit (fragments' large overlaps are stiff); 0 in the
+    /// summaries of the first builds, which did not record it.
+    #[serde(default)]
     pub time_step_reductions: u64,
     /// Times during the level a particle's inertia was raised instead, because with
     /// density scaling its contacts alone were past the limit (`dem` only).
