@@ -58,7 +58,9 @@ pub struct DemConfig {
     /// one contact) then lists every pair within it: 1,181 fines under 10 µm took a
     /// list from 16,848 to 481,134 pairs on 6,608 particles and stalled a level. With a
     /// cap c, a fine's skin reaches at most c times its own radius beyond its surface,
-    /// so it lists only its real neighbourhood; c = 1 suits the scaled silica run
+    /// so it lists only its real neighbourhood. The price is rebuilds: a capped fine
+    /// uses up its thin skin within a few steps, and where fines are scattered rather
+    /// than crowded c = 1 rebuilt 3.6 times as often as no cap and stalled a level
     /// (`docs/benchmarks.md`). Only the lists change, never a contact, but rebuilds at
     /// other moments reorder the particles, so runs with and without it part by
     /// round-off.
