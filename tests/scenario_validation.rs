@@ -207,14 +207,17 @@ fn cli_validate_exits_non_zero_and_names_the_field() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The base scenario with a `neighbor` block holding `fields`.
+fn with_neighbor(fields: &str) -> String {
+    with(
+        "\"duration\"",
+        &format!("\"neighbor\": {{ {fields} }}, \"duration\""),
+    )
+}
+
 #[test]
 fn a_skin_floor_outside_zero_to_one_is_rejected() {
-    let floor = |f: &str| {
-        with(
-            "\"duration\"",
-            &format!("\"neighbor\": {{ \"skin_floor\": {f} }}, \"duration\""),
-        )
-    };
+    let floor = |f: &str| with_neighbor(&format!("\"skin_floor\": {f}"));
     let s = Scenario::from_json(&floor("0.25")).unwrap();
     assert_eq!(s.common.dem_config().skin_floor, 0.25);
     for (bad, why) in [("-0.1", "≥ 0"), ("1.5", "at most 1")] {
@@ -226,12 +229,7 @@ fn a_skin_floor_outside_zero_to_one_is_rejected() {
 
 #[test]
 fn a_negative_skin_cap_is_rejected() {
-    let cap = |c: &str| {
-        with(
-            "\"duration\"",
-            &format!("\"neighbor\": {{ \"skin_floor\": 0.25, \"skin_cap\": {c} }}, \"duration\""),
-        )
-    };
+    let cap = |c: &str| with_neighbor(&format!("\"skin_floor\": 0.25, \"skin_cap\": {c}"));
     let s = Scenario::from_json(&cap("1.0")).unwrap();
     assert_eq!(s.common.dem_config().skin_cap, 1.0);
     let (field, msg) = error_of(&cap("-1"));

@@ -300,6 +300,15 @@ fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
     );
 }
 
+/// The step the unaltered cloud's grains would set: the fine-sprinkled clouds keep it,
+/// so that their fines (with the grains' mass) stay stable and both runs of a test
+/// take the same steps.
+fn grain_time_step(seed: u64, n: usize) -> TimeStep {
+    let mut grains = cloud(seed, n);
+    grains.prepare();
+    TimeStep::Fixed(grains.dt())
+}
+
 #[test]
 fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
     // One particle in ten is a 20 µm fine among 1.2–2 mm grains, a size ratio of 60–100
@@ -307,9 +316,7 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
     // mean radius and caps the grains' at the mean: every contact is still listed at
     // every step, with fewer rebuilds than skins tied to the smallest particle.
     // The fines keep the grains' mass, so the grains' step stays stable for them.
-    let mut grains = cloud(17, 400);
-    grains.prepare();
-    let dt = TimeStep::Fixed(grains.dt());
+    let dt = grain_time_step(17, 400);
     let run = |floor: f64| {
         let mut dem = cloud(17, 400);
         dem.set_config(dem.config().with_skin_floor(floor).with_time_step(dt));
@@ -332,9 +339,7 @@ fn a_skin_cap_keeps_a_crowd_of_fines_to_its_real_neighbours() {
     // fine a skin of about 13 µm, so a fine lists every other fine within 36 µm; capped
     // at its own radius, only those within 20 µm. Every contact must still be listed at
     // every step, and the crowd must list several times fewer pairs.
-    let mut grains = cloud(19, 600);
-    grains.prepare();
-    let dt = TimeStep::Fixed(grains.dt());
+    let dt = grain_time_step(19, 600);
     let run = |cap: f64| {
         let mut dem = cloud(19, 600);
         dem.set_config(
