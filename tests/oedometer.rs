@@ -450,3 +450,72 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
         .contains("not one scenario: they differ in friction.particle, sample"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `crush resume --neighbor` gives the levels still to load new neighbour settings,
+/// records the change beside the scenario, and refuses a bad block naming the field.
+#[test]
+fn a_resumed_run_takes_new_neighbour_settings_and_records_them() {
+    let dir = std::env::temp_dir().join(format!("crush-neighbor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("small.json");
+    std::fs::write(&file, SMALL).unwrap();
+    let run_dir = dir.join("run");
+    let (run_os, file_os) = (run_dir.as_os_str(), file.as_os_str());
+    crush(&[
+        "run".as_ref(),
+        file_os,
+        "--out".as_ref(),
+        run_os,
+        "--max-stress-mpa".as_ref(),
+        "1".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ]);
+    let resume = |neighbor: &str| {
+        run_crush(&[
+            "resume".as_ref(),
+            run_os,
+            "--max-stress-mpa".as_ref(),
+            "2".as_ref(),
+            "--threads".as_ref(),
+            "1".as_ref(),
+            "--neighbor".as_ref(),
+            neighbor.as_ref(),
+        ])
+    };
+    for (bad, named) in [
+        (r#"{"skin_cap": -1}"#, "neighbor.skin_cap"),
+        (r#"{"skin_cap_crowd": 8}"#, "neighbor.skin_cap_crowd"),
+        (r#"{"skin_ceiling": 1}"#, "skin_ceiling"),
+    ] {
+        let out = resume(bad);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{bad} must be refused");
+        assert!(err.contains("--neighbor") && err.contains(named), "{err}");
+    }
+    let changes = run_dir.join("neighbor_changes.json");
+    assert!(!changes.exists(), "a refused block must not be recorded");
+
+    let block = r#"{"skin_floor": 0.25, "skin_cap": 1.0, "skin_cap_crowd": 32}"#;
+    let out = resume(block);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&changes).unwrap()).unwrap();
+    let expected: serde_json::Value = serde_json::from_str(&format!(
+        r#"[{{"levels_recorded_before": 2, "neighbor": {block}}}]"#
+    ))
+    .unwrap();
+    assert_eq!(recorded, expected);
+    let resumed = OedometerRun::resume(&run_dir).unwrap();
+    let config = resumed.solver().config();
+    assert_eq!(
+        (config.skin_floor, config.skin_cap, config.skin_cap_crowd),
+        (0.25, 1.0, 32)
+    );
+    assert_eq!(resumed.summary().stages.len(), 4);
+    std::fs::remove_dir_all(&dir).ok();
+}

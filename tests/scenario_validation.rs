@@ -236,3 +236,17 @@ fn a_negative_skin_cap_is_rejected() {
     assert_eq!(field, "neighbor.skin_cap", "{msg}");
     assert!(msg.contains("≥ 0"), "{msg}");
 }
+
+#[test]
+fn a_crowd_for_a_skin_cap_needs_the_cap_and_a_whole_number() {
+    let s = Scenario::from_json(&with_neighbor("\"skin_cap\": 1, \"skin_cap_crowd\": 32")).unwrap();
+    assert_eq!(s.common.dem_config().skin_cap_crowd, 32);
+    let (field, msg) = error_of(&with_neighbor("\"skin_cap_crowd\": 32"));
+    assert_eq!(field, "neighbor.skin_cap_crowd", "{msg}");
+    assert!(msg.contains("skin_cap is 0"), "{msg}");
+    let parse_error =
+        Scenario::from_json(&with_neighbor("\"skin_cap\": 1, \"skin_cap_crowd\": -3"))
+            .unwrap_err()
+            .to_string();
+    assert!(parse_error.contains("skin_cap_crowd"), "{parse_error}");
+}

@@ -332,22 +332,32 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
     );
 }
 
+/// The converging cloud with the skin floor, a skin cap of `cap` × r applied to the
+/// fines in cubes of more than `crowd` of them (0: to all), and the grains' step.
+fn capped_cloud(seed: u64, n: usize, cap: f64, crowd: usize) -> DemSolver {
+    let dt = grain_time_step(seed, n);
+    let mut dem = cloud(seed, n);
+    dem.set_config(
+        dem.config()
+            .with_skin_floor(0.25)
+            .with_skin_cap(cap)
+            .with_skin_cap_crowd(crowd)
+            .with_time_step(dt),
+    );
+    dem
+}
+
 #[test]
 fn a_skin_cap_keeps_a_crowd_of_fines_to_its_real_neighbours() {
     // 216 fines of 5 µm radius on a 12 µm lattice in the void at a cell centre of the
     // converging cloud: the debris of a cascade in one contact. The floor gives each
     // fine a skin of about 13 µm, so a fine lists every other fine within 36 µm; capped
     // at its own radius, only those within 20 µm. Every contact must still be listed at
-    // every step, and the crowd must list several times fewer pairs.
-    let dt = grain_time_step(19, 600);
-    let run = |cap: f64| {
-        let mut dem = cloud(19, 600);
-        dem.set_config(
-            dem.config()
-                .with_skin_floor(0.25)
-                .with_skin_cap(cap)
-                .with_time_step(dt),
-        );
+    // every step, and the crowd must list several times fewer pairs, whether the cap
+    // applies to every fine or only to those in a cube of more than 32 (the cubes,
+    // 4 × 13 µm wide, hold up to 64 of this crowd).
+    let run = |cap: f64, crowd: usize| {
+        let mut dem = capped_cloud(19, 600, cap, crowd);
         let centre = Vector::repeat(2.5 * 2.05e-3);
         for k in 0..216 {
             let (i, j, l) = (k % 6, (k / 6) % 6, k / 36);
@@ -359,13 +369,48 @@ fn a_skin_cap_keeps_a_crowd_of_fines_to_its_real_neighbours() {
         }
         dem.step();
         let pairs = dem.neighbor_stats().0.found;
-        builds_listing_every_contact(dem, &format!("skin cap {cap}"));
+        builds_listing_every_contact(dem, &format!("skin cap {cap} above {crowd} fines"));
         pairs
     };
-    let (capped, uncapped) = (run(1.0), run(0.0));
+    let uncapped = run(0.0, 0);
+    for (capped, crowd) in [(run(1.0, 0), 0), (run(1.0, 32), 32)] {
+        assert!(
+            3 * capped < uncapped,
+            "{capped} listed pairs with the cap above {crowd} fines, {uncapped} without"
+        );
+    }
+}
+
+#[test]
+fn a_skin_cap_on_crowds_leaves_scattered_fines_alone() {
+    // One particle in ten is a 5 µm fine, each in its own place among the grains: the
+    // floor's skin (about 18 µm) spares them a rebuild every few steps. A cap on every
+    // fine thins their skins to 5 µm and rebuilds more often; a cap on crowds of more
+    // than 32 fines finds none and must leave the run as it is without a cap, to the
+    // last bit.
+    let run = |cap: f64, crowd: usize| {
+        let mut dem = capped_cloud(23, 400, cap, crowd);
+        for i in (0..400).step_by(10) {
+            dem.particles_mut().radius[i] = 5e-6;
+        }
+        dem
+    };
+    let (mut plain, mut crowds) = (run(0.0, 0), run(1.0, 32));
+    for _ in 0..2000 {
+        plain.step();
+        crowds.step();
+    }
+    assert_eq!(plain.neighbor_stats().1, crowds.neighbor_stats().1);
+    assert_eq!(plain.particles().position, crowds.particles().position);
+    assert_eq!(plain.particles().velocity, crowds.particles().velocity);
+    let builds = |dem: DemSolver, label: &str| builds_listing_every_contact(dem, label);
+    let (all, crowd) = (
+        builds(run(1.0, 0), "cap on all"),
+        builds(run(1.0, 32), "cap on crowds"),
+    );
     assert!(
-        3 * capped < uncapped,
-        "{capped} listed pairs with the cap, {uncapped} without"
+        crowd < all,
+        "{crowd} builds with the cap on crowds, {all} with the cap on every particle"
     );
 }
 

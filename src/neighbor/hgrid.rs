@@ -38,7 +38,7 @@ pub struct SearchStats {
 
 /// Packs integer cell coordinates into one key (21 bits each, offset to be positive).
 #[inline]
-fn key(ix: i64, iy: i64, iz: i64) -> u64 {
+pub(super) fn key(ix: i64, iy: i64, iz: i64) -> u64 {
     const OFF: i64 = 1 << 20;
     const MASK: u64 = (1 << 21) - 1;
     (((ix + OFF) as u64) & MASK)
@@ -49,7 +49,7 @@ fn key(ix: i64, iy: i64, iz: i64) -> u64 {
 /// The integer cell coordinate ⌊x / cell⌋. Written out because `f64::floor` is a libm
 /// call on the x86-64 baseline (no SSE4.1), and the grid build makes millions of them.
 #[inline]
-fn cell_of(x: f64, cell: f64) -> i64 {
+pub(super) fn cell_of(x: f64, cell: f64) -> i64 {
     let q = x / cell;
     let t = q as i64;
     t - ((t as f64) > q) as i64

@@ -3,11 +3,13 @@
 //! candidate lists are rebuilt with them.
 
 mod blocks;
+mod crowd;
 pub mod hgrid;
 mod verlet;
 mod wall_list;
 
 pub use blocks::{PairBlocks, BLOCK_PARTICLES};
+pub use crowd::SkinCap;
 pub use hgrid::SearchStats;
 pub use verlet::PairList;
 pub use wall_list::WallList;

@@ -72,6 +72,40 @@ pub struct NeighborSpec {
     /// no cap (`DemConfig::skin_cap`).
     #[serde(default)]
     pub skin_cap: f64,
+    /// Fines sharing a cube above which the cap applies; 0 (default) caps every fine
+    /// (`DemConfig::skin_cap_crowd`).
+    #[serde(default)]
+    pub skin_cap_crowd: usize,
+}
+
+impl NeighborSpec {
+    /// Checks each field, naming the first that is out of range.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let floor = self.skin_floor;
+        non_negative("neighbor.skin_floor", floor)?;
+        if floor > 1.0 {
+            return Err(ScenarioError::invalid(
+                "neighbor.skin_floor",
+                format!("is a fraction of the mean radius and must be at most 1, got {floor}"),
+            ));
+        }
+        non_negative("neighbor.skin_cap", self.skin_cap)?;
+        if self.skin_cap_crowd > 0 && self.skin_cap == 0.0 {
+            return Err(ScenarioError::invalid(
+                "neighbor.skin_cap_crowd",
+                "says which particles the skin cap applies to, but neighbor.skin_cap is 0 (no cap)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `config` with these neighbour settings.
+    pub fn apply(&self, config: DemConfig) -> DemConfig {
+        config
+            .with_skin_floor(self.skin_floor)
+            .with_skin_cap(self.skin_cap)
+            .with_skin_cap_crowd(self.skin_cap_crowd)
+    }
 }
 
 /// The fields every scenario kind has.
@@ -153,15 +187,7 @@ impl Common {
         if let Some(g) = self.gravity {
             finite_vector("gravity", &g)?;
         }
-        let floor = self.neighbor.skin_floor;
-        non_negative("neighbor.skin_floor", floor)?;
-        if floor > 1.0 {
-            return Err(ScenarioError::invalid(
-                "neighbor.skin_floor",
-                format!("is a fraction of the mean radius and must be at most 1, got {floor}"),
-            ));
-        }
-        non_negative("neighbor.skin_cap", self.neighbor.skin_cap)?;
+        self.neighbor.validate()?;
         Ok(())
     }
 
@@ -213,9 +239,8 @@ impl Common {
             .with_gravity(self.gravity.map_or_else(Vector::zeros, Vector::from))
             .with_damping(self.damping)
             .with_friction(self.friction.particle)
-            .with_time_step(time_step)
-            .with_skin_floor(self.neighbor.skin_floor)
-            .with_skin_cap(self.neighbor.skin_cap);
+            .with_time_step(time_step);
+        c = self.neighbor.apply(c);
         if let Some(ds) = self.time_step.density_scaling {
             c = c.with_density_scaling(ds.target_dt);
         }

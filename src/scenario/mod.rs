@@ -8,8 +8,8 @@ mod oedometer;
 mod single_particle;
 
 pub use common::{
-    finite_vector, non_negative, positive, Common, DensityScalingSpec, Friction, SolverKind,
-    TimeStepSpec, RIGID,
+    finite_vector, non_negative, positive, Common, DensityScalingSpec, Friction, NeighborSpec,
+    SolverKind, TimeStepSpec, RIGID,
 };
 pub use error::ScenarioError;
 pub use impact::{

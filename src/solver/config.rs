@@ -61,11 +61,19 @@ pub struct DemConfig {
     /// so it lists only its real neighbourhood. The price is rebuilds: a capped fine
     /// uses up its thin skin within a few steps, and where fines are scattered rather
     /// than crowded c = 1 rebuilt 3.6 times as often as no cap and stalled a level
-    /// (`docs/benchmarks.md`). Only the lists change, never a contact, but rebuilds at
-    /// other moments reorder the particles, so runs with and without it part by
-    /// round-off.
+    /// (`docs/benchmarks.md`); [`Self::skin_cap_crowd`] keeps the cap to crowds. Only
+    /// the lists change, never a contact, but rebuilds at other moments reorder the
+    /// particles, so runs with and without it part by round-off.
     #[serde(default)]
     pub skin_cap: f64,
+    /// Crowd above which [`Self::skin_cap`] applies. The fines are the particles whose
+    /// skin exceeds the cap; at each list build they are binned in cubes of side four
+    /// times the thinnest fine skin (a fine lists about half the fines of its cube), and
+    /// only those in a cube holding more than this many fines are capped. Scattered
+    /// fines then keep the floor's skin and its rare rebuilds, while a crowd lists only
+    /// its real neighbours. 0 (default) caps every fine.
+    #[serde(default)]
+    pub skin_cap_crowd: usize,
     /// Fragment release time (s): the force between two fragments of the same parent
     /// ramps from 0 to its full value over this time after the breakage, which spreads
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
@@ -95,6 +103,7 @@ impl Default for DemConfig {
             skin_steps: default_skin_steps(),
             skin_floor: 0.0,
             skin_cap: 0.0,
+            skin_cap_crowd: 0,
             fragment_release_time: 0.0,
             energy_capped_release: false,
             spatial_sort: true,
@@ -165,6 +174,11 @@ impl DemConfig {
     /// Sets the largest skin as a multiple of each particle's radius (0: no cap).
     pub fn with_skin_cap(mut self, cap: f64) -> Self {
         self.skin_cap = cap;
+        self
+    }
+    /// Sets the fines per cube above which the skin cap applies (0: to every fine).
+    pub fn with_skin_cap_crowd(mut self, partners: usize) -> Self {
+        self.skin_cap_crowd = partners;
         self
     }
 }

@@ -13,7 +13,7 @@ use crate::contact_law::{hertz, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairBlocks, PairList, SearchStats, WallList};
+use crate::neighbor::{PairBlocks, PairList, SearchStats, SkinCap, WallList};
 use crate::parallel::{for_each_task, max_index, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
@@ -612,12 +612,11 @@ impl DemSolver {
         // skin plus the wall's); it is taken before the cap, so that capped fines do not
         // make the moving platen rebuild every list every few steps.
         let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
-        let cap = self.config.skin_cap;
-        if cap > 0.0 {
-            for (s, &r) in skin.iter_mut().zip(&p.radius) {
-                *s = s.min(cap * r);
-            }
-        }
+        let cap = SkinCap {
+            factor: self.config.skin_cap,
+            crowd: self.config.skin_cap_crowd,
+        };
+        cap.apply(&p.position, &p.radius, &mut skin);
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .rebuild(&p.position, &p.radius, &p.id, &skin, with_history);

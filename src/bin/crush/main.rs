@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::rapier::ContactMode;
-use rapier_crush::scenario::{Kind, Scenario, SolverKind};
+use rapier_crush::scenario::{Kind, NeighborSpec, Scenario, SolverKind};
 use rapier_crush::scene::{
     run_impact, run_impact_rapier, run_oedometer_rapier, run_single_particle,
     run_single_particle_rapier, OedometerRun, OedometerSummary,
@@ -60,6 +60,12 @@ enum Command {
         /// continues a finished run.
         #[arg(long)]
         max_stress_mpa: Option<f64>,
+        /// New neighbour settings for the levels still to load, as a scenario's
+        /// `neighbor` block, e.g. '{"skin_floor": 0.25, "skin_cap": 1}'. They change
+        /// only when the lists are rebuilt, never a contact; the change and the level it
+        /// took effect at are appended to NEIGHBOR_CHANGES_FILE in the run directory.
+        #[arg(long)]
+        neighbor: Option<String>,
     },
     /// Check a scenario without running it.
     Validate {
@@ -123,10 +129,14 @@ fn run(cli: Cli) -> Result<()> {
             dir,
             threads,
             max_stress_mpa,
+            neighbor,
         } => {
             let mut run = OedometerRun::resume(&dir)?;
             if let Some(mpa) = max_stress_mpa {
                 run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
+            }
+            if let Some(json) = neighbor {
+                change_neighbor(&mut run, &json, &dir).context("--neighbor")?;
             }
             if run.summary().complete {
                 eprintln!("{} is already complete; nothing to resume", dir.display());
@@ -190,6 +200,33 @@ fn override_max_stress(s: &mut Scenario, mpa: f64) -> Result<()> {
     };
     spec.loading.max_stress = mpa * 1e6;
     s.validate().context("--max-stress-mpa")?;
+    Ok(())
+}
+
+/// Name of the record, in a run directory, of the neighbour settings changed on resuming.
+pub const NEIGHBOR_CHANGES_FILE: &str = "neighbor_changes.json";
+
+/// Gives a resumed run the neighbour settings of the `neighbor` block `json` for the
+/// levels still to load, and appends them, with the number of levels already recorded,
+/// to the run directory's record, since its `scenario.json` still holds the old ones.
+fn change_neighbor(run: &mut OedometerRun, json: &str, dir: &std::path::Path) -> Result<()> {
+    let spec: NeighborSpec =
+        serde_json::from_str(json).context("not a scenario's `neighbor` block")?;
+    spec.validate()?;
+    run.set_config(spec.apply(run.solver().config().clone()));
+    let path = dir.join(NEIGHBOR_CHANGES_FILE);
+    let mut changes: Vec<serde_json::Value> = match std::fs::read_to_string(&path) {
+        Ok(text) => {
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    changes.push(serde_json::json!({
+        "levels_recorded_before": run.summary().stages.len(),
+        "neighbor": spec,
+    }));
+    write_json(&path, &changes)?;
     Ok(())
 }
 
