@@ -213,7 +213,7 @@ fn change_neighbor(run: &mut OedometerRun, json: &str, dir: &std::path::Path) ->
     let spec: NeighborSpec =
         serde_json::from_str(json).context("not a scenario's `neighbor` block")?;
     spec.validate()?;
-    run.set_config(spec.apply(run.solver().config().clone()));
+    run.set_config(spec.apply(*run.solver().config()));
     let path = dir.join(NEIGHBOR_CHANGES_FILE);
     let mut changes: Vec<serde_json::Value> = match std::fs::read_to_string(&path) {
         Ok(text) => {
