@@ -577,9 +577,10 @@ fn hold_level(
         broke_since_report += broke;
         if progress && passes % PASSES_PER_REPORT == 0 {
             eprintln!(
-                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}, {} particles, σ = {:.3} MPa",
+                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}, {} particles, d_max/d_min = {:.0}, σ = {:.3} MPa",
                 target / 1e6,
                 dem.particles().len(),
+                size_ratio(&dem.particles().radius),
                 stress / 1e6
             );
             broke_since_report = 0;
@@ -598,6 +599,19 @@ fn hold_level(
         inertia_raises: dem.inertia_raises() - raises_before,
         buried_in_walls: buried,
     })
+}
+
+/// The ratio of the largest to the smallest particle size: the paper halted its run
+/// when this passed 1000 and the time step with it became unsustainable (its
+/// discussion of Fig. 5); in a level that keeps breaking, a fast-growing ratio marks a
+/// cascade of fragments in one place.
+fn size_ratio(radius: &[f64]) -> f64 {
+    let (lo, hi) = radius
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
+    hi / lo
 }
 
 /// What a stage records of a cell, whichever solver holds it.
