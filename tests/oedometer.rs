@@ -50,6 +50,28 @@ fn crush(args: &[&std::ffi::OsStr]) -> std::process::Output {
     out
 }
 
+/// `crush run` of the small scenario, written to `dir/small.json`, to 1 MPa (two
+/// levels) on one thread with the `extra` arguments; returns the run directory.
+fn crush_run_small_to_1_mpa(dir: &std::path::Path, extra: &[&str]) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let file = dir.join("small.json");
+    std::fs::write(&file, SMALL).unwrap();
+    let run_dir = dir.join("run");
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "run".as_ref(),
+        file.as_os_str(),
+        "--out".as_ref(),
+        run_dir.as_os_str(),
+        "--max-stress-mpa".as_ref(),
+        "1".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    crush(&args);
+    run_dir
+}
+
 #[test]
 fn a_small_crushing_run_writes_the_contract_files() {
     let s = Scenario::from_json(SMALL).unwrap();
@@ -262,23 +284,7 @@ fn resuming_without_a_checkpoint_names_the_file() {
 #[test]
 fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let dir = std::env::temp_dir().join(format!("crush-scenario-as-run-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("small.json");
-    std::fs::write(&file, SMALL).unwrap();
-    let run_dir = dir.join("run");
-    // Two levels are enough.
-    crush(&[
-        "run".as_ref(),
-        file.as_os_str(),
-        "--out".as_ref(),
-        run_dir.as_os_str(),
-        "--seed".as_ref(),
-        "9".as_ref(),
-        "--max-stress-mpa".as_ref(),
-        "1".as_ref(),
-        "--threads".as_ref(),
-        "1".as_ref(),
-    ]);
+    let run_dir = crush_run_small_to_1_mpa(&dir, &["--seed", "9"]);
     let as_run = Scenario::from_file(&run_dir.join("scenario.json")).unwrap();
     assert_eq!(as_run.common.seed, 9);
     assert_eq!(as_run.name(), "small");
@@ -456,21 +462,8 @@ fn an_ensemble_compared_with_itself_differs_by_nothing() {
 #[test]
 fn a_resumed_run_takes_new_neighbour_settings_and_records_them() {
     let dir = std::env::temp_dir().join(format!("crush-neighbor-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("small.json");
-    std::fs::write(&file, SMALL).unwrap();
-    let run_dir = dir.join("run");
-    let (run_os, file_os) = (run_dir.as_os_str(), file.as_os_str());
-    crush(&[
-        "run".as_ref(),
-        file_os,
-        "--out".as_ref(),
-        run_os,
-        "--max-stress-mpa".as_ref(),
-        "1".as_ref(),
-        "--threads".as_ref(),
-        "1".as_ref(),
-    ]);
+    let run_dir = crush_run_small_to_1_mpa(&dir, &[]);
+    let run_os = run_dir.as_os_str();
     let resume = |neighbor: &str| {
         run_crush(&[
             "resume".as_ref(),

@@ -333,7 +333,7 @@ fn pair_lists_with_a_skin_floor_never_miss_a_contact_of_the_fines() {
 }
 
 /// The converging cloud with the skin floor, a skin cap of `cap` × r applied to the
-/// fines in cubes of more than `crowd` of them (0: to all), and the grains' step.
+/// fines with more than `crowd` fines about them (0: to all), and the grains' step.
 fn capped_cloud(seed: u64, n: usize, cap: f64, crowd: usize) -> DemSolver {
     let dt = grain_time_step(seed, n);
     let mut dem = cloud(seed, n);
@@ -354,8 +354,9 @@ fn a_skin_cap_keeps_a_crowd_of_fines_to_its_real_neighbours() {
     // fine a skin of about 13 µm, so a fine lists every other fine within 36 µm; capped
     // at its own radius, only those within 20 µm. Every contact must still be listed at
     // every step, and the crowd must list several times fewer pairs, whether the cap
-    // applies to every fine or only to those in a cube of more than 32 (the cubes,
-    // 4 × 13 µm wide, hold up to 64 of this crowd).
+    // applies to every fine or only to those with more than 32 fines about them (the
+    // neighbourhood of a fine, 3 cubes of 2 × 13 µm a side, holds up to 216 of this
+    // crowd).
     let run = |cap: f64, crowd: usize| {
         let mut dem = capped_cloud(19, 600, cap, crowd);
         let centre = Vector::repeat(2.5 * 2.05e-3);
@@ -403,11 +404,8 @@ fn a_skin_cap_on_crowds_leaves_scattered_fines_alone() {
     assert_eq!(plain.neighbor_stats().1, crowds.neighbor_stats().1);
     assert_eq!(plain.particles().position, crowds.particles().position);
     assert_eq!(plain.particles().velocity, crowds.particles().velocity);
-    let builds = |dem: DemSolver, label: &str| builds_listing_every_contact(dem, label);
-    let (all, crowd) = (
-        builds(run(1.0, 0), "cap on all"),
-        builds(run(1.0, 32), "cap on crowds"),
-    );
+    let all = builds_listing_every_contact(run(1.0, 0), "cap on all");
+    let crowd = builds_listing_every_contact(run(1.0, 32), "cap on crowds");
     assert!(
         crowd < all,
         "{crowd} builds with the cap on crowds, {all} with the cap on every particle"

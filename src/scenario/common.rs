@@ -72,8 +72,8 @@ pub struct NeighborSpec {
     /// no cap (`DemConfig::skin_cap`).
     #[serde(default)]
     pub skin_cap: f64,
-    /// Fines sharing a cube above which the cap applies; 0 (default) caps every fine
-    /// (`DemConfig::skin_cap_crowd`).
+    /// Fines about a fine above which the cap applies to it; 0 (default) caps every
+    /// fine (`DemConfig::skin_cap_crowd`).
     #[serde(default)]
     pub skin_cap_crowd: usize,
 }

@@ -67,11 +67,11 @@ pub struct DemConfig {
     #[serde(default)]
     pub skin_cap: f64,
     /// Crowd above which [`Self::skin_cap`] applies. The fines are the particles whose
-    /// skin exceeds the cap; at each list build they are binned in cubes of side four
-    /// times the thinnest fine skin (a fine lists about half the fines of its cube), and
-    /// only those in a cube holding more than this many fines are capped. Scattered
-    /// fines then keep the floor's skin and its rare rebuilds, while a crowd lists only
-    /// its real neighbours. 0 (default) caps every fine.
+    /// skin exceeds the cap; at each list build they are binned in cubes of side twice
+    /// the thinnest fine skin, and only a fine with more than this many fines in its
+    /// cube and the 26 around it is capped (`neighbor::SkinCap`). Scattered fines then
+    /// keep the floor's skin and its rare rebuilds, while a crowd lists only its real
+    /// neighbours. 0 (default) caps every fine.
     #[serde(default)]
     pub skin_cap_crowd: usize,
     /// Fragment release time (s): the force between two fragments of the same parent
@@ -176,9 +176,9 @@ impl DemConfig {
         self.skin_cap = cap;
         self
     }
-    /// Sets the fines per cube above which the skin cap applies (0: to every fine).
-    pub fn with_skin_cap_crowd(mut self, partners: usize) -> Self {
-        self.skin_cap_crowd = partners;
+    /// Sets the fines about a fine above which the skin cap applies (0: to every fine).
+    pub fn with_skin_cap_crowd(mut self, fines: usize) -> Self {
+        self.skin_cap_crowd = fines;
         self
     }
 }
