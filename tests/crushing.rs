@@ -84,6 +84,7 @@ fn fragments_follow_the_principal_directions_of_a_known_stress_state() {
             criterion: Criterion::OctahedralShear,
             mechanism,
             interval: 0.0,
+            ..BreakageConfig::default()
         };
         let mut layer = CrushingLayer::new(StrengthModel::weibull(3.3, 1.0, 2e-3), config, 1);
         let found = layer.find_breakages(&store, &loads);
@@ -151,6 +152,7 @@ fn weak_box(mechanism: Mechanism, comminution_limit: Option<f64>) -> (DemSolver,
         criterion: Criterion::OctahedralShear,
         mechanism,
         interval: 2e-5,
+        ..BreakageConfig::default()
     };
     (dem, CrushingLayer::new(strength, breakage, 3))
 }
@@ -270,6 +272,7 @@ fn energy_capped_release_bounds_the_energy_of_new_fragments() {
             criterion: Criterion::OctahedralShear,
             mechanism: Mechanism::Split2,
             interval: 1.0,
+            ..BreakageConfig::default()
         };
         let mut layer = CrushingLayer::new(strength, breakage, 1);
         let found = layer.find_breakages(dem.particles(), &dem);
@@ -295,4 +298,164 @@ fn energy_capped_release_bounds_the_energy_of_new_fragments() {
         full > 100.0 * before,
         "the paper's release stores {full} J against {before} J"
     );
+}
+
+/// The largest overlap of each particle with a sibling (a fragment of the same parent),
+/// as a fraction of its radius, by brute force over all pairs.
+fn sibling_overlaps(p: &ParticleStore) -> Vec<f64> {
+    let sibling_of = |i: usize, j: usize| {
+        i != j && p.family[i] == p.family[j] && p.family[i] != rapier_crush::particles::NO_FAMILY
+    };
+    (0..p.len())
+        .map(|i| {
+            (0..p.len())
+                .filter(|&j| sibling_of(i, j))
+                .map(|j| p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm())
+                .fold(0.0_f64, f64::max)
+                / p.radius[i]
+        })
+        .collect()
+}
+
+/// One pass with `layer` checked against brute force: the particles it breaks are
+/// exactly the loaded ones whose sibling overlap is at most `fraction` of their radius,
+/// and it holds the other loaded ones. Returns (broken, held).
+fn pass_against_brute_force(
+    dem: &DemSolver,
+    layer: &mut CrushingLayer,
+    fraction: f64,
+) -> (usize, usize) {
+    let p = dem.particles();
+    let overlaps = sibling_overlaps(p);
+    let q = layer.criterion_values(p, dem);
+    let mut free: Vec<u64> = (0..p.len())
+        .filter(|&i| overlaps[i] <= fraction && q[i] > 0.0)
+        .map(|i| p.id[i])
+        .collect();
+    let still = (0..p.len())
+        .filter(|&i| overlaps[i] > fraction && q[i] > 0.0)
+        .count();
+    let mut broken: Vec<u64> = layer.find_breakages(p, dem).iter().map(|b| b.id).collect();
+    broken.sort_unstable();
+    free.sort_unstable();
+    assert_eq!(broken, free, "the fragments tested are the released ones");
+    assert_eq!(layer.held_in_last_pass(), still);
+    (broken.len(), still)
+}
+
+/// Breaks every particle of `dem` that `layer` finds failing and records it.
+fn break_all(dem: &mut DemSolver, layer: &mut CrushingLayer) -> usize {
+    let found = layer.find_breakages(dem.particles(), dem);
+    let ids = rapier_crush::breakage::Crushable::apply_breakages(dem, &found);
+    layer.record(dem.time(), &found, &ids);
+    dem.prepare();
+    found.len()
+}
+
+/// Strengths far below any stress, and the paper's test or the hold on fragments that
+/// overlap a sibling by more than a quarter of their radius.
+fn layer_breaking_everything(release_overlap: Option<f64>) -> CrushingLayer {
+    let config = BreakageConfig {
+        interval: 1.0,
+        release_overlap,
+        ..BreakageConfig::default()
+    };
+    CrushingLayer::new(StrengthModel::weibull(3.3, 1.0, 2e-3), config, 1)
+}
+
+#[test]
+fn fragments_jammed_inside_their_parents_wait_to_be_released() {
+    // The loaded box, every grain broken at once.
+    let (mut dem, _) = weak_box(Mechanism::Split2, None);
+    while dem.walls()[5].force.z < 50.0 && dem.time() < 0.01 {
+        dem.step();
+    }
+    let mut layer = layer_breaking_everything(Some(0.25));
+    assert_eq!(break_all(&mut dem, &mut layer), 48);
+    // Just placed, each fragment overlaps its sibling by 1.48 of its radius: the hold
+    // keeps all 96 from the test, which under the paper's rule breaks all 96.
+    assert!(sibling_overlaps(dem.particles()).iter().all(|&s| s > 1.4));
+    assert_eq!(pass_against_brute_force(&dem, &mut layer, 0.25), (0, 96));
+    let mut paper = layer_breaking_everything(None);
+    assert_eq!(paper.find_breakages(dem.particles(), &dem).len(), 96);
+    assert_eq!(paper.held_in_last_pass(), 0);
+    // Boxed in by their neighbours and the walls, they stay jammed and held.
+    for _ in 0..4000 {
+        dem.step();
+    }
+    assert_eq!(pass_against_brute_force(&dem, &mut layer, 0.25), (0, 96));
+}
+
+/// Two fragments of radius `r` side by side along x, overlapping by `overlap`, each
+/// pressed by a pair of opposite vertical loads of 100 N, and pushing each other apart
+/// with 100 N: contacts given by hand.
+struct Pair {
+    r: f64,
+    overlap: f64,
+}
+
+impl ContactSource for Pair {
+    fn for_each_contact(&self, f: &mut dyn FnMut(&ContactRecord)) {
+        let half = self.r - 0.5 * self.overlap;
+        let centres = [Vector::new(-half, 0.0, 0.0), Vector::new(half, 0.0, 0.0)];
+        for (i, c) in centres.iter().enumerate() {
+            for s in [1.0, -1.0] {
+                let n = Vector::z() * s;
+                f(&ContactRecord {
+                    particle: i,
+                    partner: Partner::Wall(0),
+                    point: c + n * self.r,
+                    normal: n,
+                    overlap: 1e-9,
+                    force: -n * 100.0,
+                });
+            }
+        }
+        if self.overlap > 0.0 {
+            f(&ContactRecord {
+                particle: 0,
+                partner: Partner::Particle(1),
+                point: Vector::zeros(),
+                normal: Vector::x(),
+                overlap: self.overlap,
+                force: -Vector::x() * 100.0,
+            });
+        }
+    }
+}
+
+#[test]
+fn a_fragment_is_tested_again_once_its_sibling_overlap_falls_below_the_fraction() {
+    let r = 0.5e-3;
+    let store_of = |families: [u64; 2]| {
+        let mut store = ParticleStore::new();
+        for x in [-r, r] {
+            store.push(Sphere::at_rest(Vector::new(x, 0.0, 0.0), r, 0), &[quartz()]);
+        }
+        store.family.copy_from_slice(&families);
+        store
+    };
+    let siblings = store_of([7, 7]);
+    let strangers = store_of([7, 8]);
+    // (overlap / r, broken, held) for siblings; strangers are never held.
+    for (ratio, broken, held) in [(1.48, 0, 2), (0.3, 0, 2), (0.2, 2, 0), (0.0, 2, 0)] {
+        let pair = Pair {
+            r,
+            overlap: ratio * r,
+        };
+        let mut layer = layer_breaking_everything(Some(0.25));
+        let found = layer.find_breakages(&siblings, &pair);
+        assert_eq!(
+            (found.len(), layer.held_in_last_pass()),
+            (broken, held),
+            "δ/r = {ratio}"
+        );
+        let mut layer = layer_breaking_everything(Some(0.25));
+        assert_eq!(
+            layer.find_breakages(&strangers, &pair).len(),
+            2,
+            "δ/r = {ratio}"
+        );
+        assert_eq!(layer.held_in_last_pass(), 0);
+    }
 }

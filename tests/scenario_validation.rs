@@ -250,3 +250,28 @@ fn a_crowd_for_a_skin_cap_needs_the_cap_and_a_whole_number() {
             .to_string();
     assert!(parse_error.contains("skin_cap_crowd"), "{parse_error}");
 }
+
+#[test]
+fn a_release_overlap_must_be_a_positive_fraction() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/silica_sand_scaled.json"
+    );
+    let text = std::fs::read_to_string(file).unwrap();
+    let with_release = |f: &str| {
+        text.replacen(
+            "\"interval\": 0.003",
+            &format!("\"interval\": 0.003, \"release_overlap\": {f}"),
+            1,
+        )
+    };
+    let setup = Scenario::from_json(&with_release("0.25"))
+        .and_then(|s| s.oedometer_setup())
+        .unwrap();
+    assert_eq!(setup.breakage.release_overlap, Some(0.25));
+    for (bad, why) in [("0", "positive"), ("-0.5", "positive")] {
+        let (field, msg) = error_of(&with_release(bad));
+        assert_eq!(field, "breakage.release_overlap", "{msg}");
+        assert!(msg.contains(why), "{msg}");
+    }
+}

@@ -34,6 +34,17 @@ pub struct BreakageConfig {
     pub mechanism: Mechanism,
     /// Simulated time between passes (s); the paper used 0.003 s.
     pub interval: f64,
+    /// Largest overlap with a sibling, as a fraction of the fragment's radius, at which
+    /// a fragment is tested for breakage; `None` (default) tests every particle, as the
+    /// paper does. The paper places fragments overlapping inside their parent (1.48
+    /// fragment radii for two) and lets a breakage interval pass "to allow the
+    /// artificially induced energy to dissipate" (its section on the breakage
+    /// mechanism). Where neighbours jam the fragments, that overlap never relaxes, their
+    /// stress is the placement's and not the skeleton's, and every fragment breaks again
+    /// at each pass. With a fraction f, a fragment still overlapping a sibling by more
+    /// than f r waits until it has been released.
+    #[serde(default)]
+    pub release_overlap: Option<f64>,
 }
 
 impl Default for BreakageConfig {
@@ -42,6 +53,7 @@ impl Default for BreakageConfig {
             criterion: Criterion::OctahedralShear,
             mechanism: Mechanism::Split2,
             interval: 0.003,
+            release_overlap: None,
         }
     }
 }
@@ -133,6 +145,9 @@ pub struct CrushingLayer {
     events: Vec<BreakageEvent>,
     next_pass: f64,
     stress: Vec<Matrix>,
+    /// Fragments the last pass did not test because they were not yet released.
+    #[serde(skip)]
+    held: usize,
 }
 
 impl CrushingLayer {
@@ -146,6 +161,7 @@ impl CrushingLayer {
             events: Vec::new(),
             next_pass: config.interval,
             stress: Vec::new(),
+            held: 0,
         }
     }
 
@@ -205,6 +221,12 @@ impl CrushingLayer {
     /// The breakage log.
     pub fn events(&self) -> &[BreakageEvent] {
         &self.events
+    }
+
+    /// How many fragments the last pass left untested because they still overlapped a
+    /// sibling by more than [`BreakageConfig::release_overlap`] of their radius.
+    pub fn held_in_last_pass(&self) -> usize {
+        self.held
     }
 
     /// Whether a pass is due at `time` (s).
@@ -283,6 +305,12 @@ impl CrushingLayer {
         particle_stresses(particles, contacts, &mut self.stress);
         let max_force = self.max_forces(particles, contacts);
         let energy = stored_energy(particles.len(), contacts);
+        let forced = only.is_some();
+        let unreleased = match self.config.release_overlap {
+            Some(f) if !forced => unreleased_fragments(particles, contacts, f),
+            _ => Vec::new(),
+        };
+        self.held = 0;
         let candidates: Vec<usize> =
             only.map_or_else(|| (0..particles.len()).collect(), <[usize]>::to_vec);
         let mut out = Vec::new();
@@ -291,8 +319,11 @@ impl CrushingLayer {
                 continue;
             };
             let d = 2.0 * particles.radius[i];
-            let forced = only.is_some();
             if (!forced && !g.strength.is_finite()) || self.stress[i] == Matrix::zeros() {
+                continue;
+            }
+            if unreleased.get(i).copied().unwrap_or(false) {
+                self.held += 1;
                 continue;
             }
             let principal = PrincipalStress::of(&self.stress[i]);
@@ -402,6 +433,29 @@ fn stored_energy(n: usize, contacts: &dyn ContactSource) -> Vec<f64> {
             }
             crate::contacts::Partner::Wall(_) => out[c.particle] += w,
         }
+    });
+    out
+}
+
+/// Whether each particle is a fragment that overlaps a sibling (a fragment of the same
+/// parent) by more than `fraction` of its own radius.
+fn unreleased_fragments(
+    particles: &ParticleStore,
+    contacts: &dyn ContactSource,
+    fraction: f64,
+) -> Vec<bool> {
+    let family = &particles.family;
+    let mut out = vec![false; particles.len()];
+    contacts.for_each_contact(&mut |c| {
+        let crate::contacts::Partner::Particle(j) = c.partner else {
+            return;
+        };
+        let i = c.particle;
+        if family[i] != family[j] || family[i] == crate::particles::NO_FAMILY {
+            return;
+        }
+        out[i] |= c.overlap > fraction * particles.radius[i];
+        out[j] |= c.overlap > fraction * particles.radius[j];
     });
     out
 }

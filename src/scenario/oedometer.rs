@@ -76,6 +76,11 @@ pub struct BreakageSpec {
     /// paper's full overlap force).
     #[serde(default)]
     pub energy_cap: bool,
+    /// Test a fragment for breakage only once its overlap with every sibling is below
+    /// this fraction of its radius ([`BreakageConfig::release_overlap`]); absent or
+    /// null tests every particle at every pass, as the paper does.
+    #[serde(default)]
+    pub release_overlap: Option<f64>,
 }
 
 fn default_fragments() -> u32 {
@@ -275,6 +280,9 @@ impl OedometerSpec {
                 "must be a finite number ≥ 0",
             ));
         }
+        if let Some(f) = b.release_overlap {
+            positive("breakage.release_overlap", f)?;
+        }
         let l = &self.loading;
         positive("loading.increment", l.increment)?;
         positive("loading.max_stress", l.max_stress)?;
@@ -312,6 +320,7 @@ impl OedometerSpec {
                 criterion: b.criterion,
                 mechanism,
                 interval: b.interval,
+                release_overlap: b.release_overlap,
             },
             release_time: b.release_time,
             energy_cap: b.energy_cap,

@@ -547,6 +547,7 @@ fn hold_level(
     } = control;
     let mut passes = 0;
     let mut broke_since_report = 0;
+    let mut held_since_report = 0;
     let first_step = dem.steps();
     let mut deepest = 0.0_f64;
     let mut buried = 0;
@@ -575,15 +576,22 @@ fn hold_level(
         passes += 1;
         let stress = dem.walls()[platen].force.z / area;
         broke_since_report += broke;
+        held_since_report += layer.held_in_last_pass();
         if progress && passes % PASSES_PER_REPORT == 0 {
+            // Fragments held back by `release_overlap` are shown only where the rule is on.
+            let held = match layer.config().release_overlap {
+                Some(_) => format!(" ({held_since_report} tests held for unreleased fragments)"),
+                None => String::new(),
+            };
             eprintln!(
-                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}, {} particles, d_max/d_min = {:.0}, σ = {:.3} MPa",
+                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}{held}, {} particles, d_max/d_min = {:.0}, σ = {:.3} MPa",
                 target / 1e6,
                 dem.particles().len(),
                 size_ratio(&dem.particles().radius),
                 stress / 1e6
             );
             broke_since_report = 0;
+            held_since_report = 0;
         }
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;

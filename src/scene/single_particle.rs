@@ -107,6 +107,7 @@ fn crush_one(
         criterion: setup.criterion,
         mechanism: Mechanism::Split2,
         interval: 0.0,
+        ..BreakageConfig::default()
     };
     let mut layer = CrushingLayer::new(setup.strength, breakage, seed);
     dem.prepare();

@@ -45,6 +45,7 @@ fn crush_one(
         criterion: setup.criterion,
         mechanism: Mechanism::Split2,
         interval: 0.0,
+        ..BreakageConfig::default()
     };
     let mut grains = CrushableGrains::new(
         setup.materials.clone(),

@@ -418,6 +418,7 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
                     criterion: Criterion::OctahedralShear,
                     mechanism,
                     interval: 1.0,
+                    ..BreakageConfig::default()
                 };
                 let mut layer =
                     CrushingLayer::new(StrengthModel::weibull(3.3, 37.5e6, 2e-3), config, 1);
