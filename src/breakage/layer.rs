@@ -39,10 +39,14 @@ pub struct BreakageConfig {
     /// paper does. The paper places fragments overlapping inside their parent (1.48
     /// fragment radii for two) and lets a breakage interval pass "to allow the
     /// artificially induced energy to dissipate" (its section on the breakage
-    /// mechanism). Where neighbours jam the fragments, that overlap never relaxes, their
-    /// stress is the placement's and not the skeleton's, and every fragment breaks again
-    /// at each pass. With a fraction f, a fragment still overlapping a sibling by more
-    /// than f r waits until it has been released.
+    /// mechanism). Where neighbours jam the fragments, that overlap never relaxes and
+    /// their stress is the placement's, not the skeleton's. With a fraction f, a
+    /// fragment still overlapping a sibling by more than f r is not tested until it has
+    /// been released; a pass that holds fragments and breaks none still counts as
+    /// breaking nothing, so a level can settle with fragments held. In the runaway
+    /// cascade of `docs/results.md` (session 17) f = 0.25 slowed the cascade but did not
+    /// stop it: its fines are squeezed past half their radius by their other neighbours
+    /// as well.
     #[serde(default)]
     pub release_overlap: Option<f64>,
 }
