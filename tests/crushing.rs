@@ -1,6 +1,7 @@
 //! The crushing layer: single-particle tests against eq. (3) and the input Weibull
 //! modulus, conservation over many generations of breakage, fragment placement in a
-//! known stress state, and the comminution limit.
+//! known stress state, the comminution limit, and the hold on fragments not yet
+//! released from their siblings.
 
 use rapier_crush::breakage::{BreakageConfig, Criterion, CrushingLayer, Mechanism};
 use rapier_crush::contacts::{ContactRecord, ContactSource, Partner};
