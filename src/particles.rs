@@ -157,6 +157,13 @@ impl ParticleStore {
             .collect()
     }
 
+    /// Whether particles `i` and `j` are fragments of the same parent (siblings):
+    /// original particles have no siblings.
+    #[inline]
+    pub fn are_siblings(&self, i: usize, j: usize) -> bool {
+        self.family[i] == self.family[j] && self.family[i] != NO_FAMILY
+    }
+
     /// The first particle whose position, velocity or spin is not finite, as a readable
     /// message naming it and the simulated `time` (s).
     pub fn check_finite(&self, time: f64) -> Result<(), String> {

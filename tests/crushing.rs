@@ -304,13 +304,10 @@ fn energy_capped_release_bounds_the_energy_of_new_fragments() {
 /// The largest overlap of each particle with a sibling (a fragment of the same parent),
 /// as a fraction of its radius, by brute force over all pairs.
 fn sibling_overlaps(p: &ParticleStore) -> Vec<f64> {
-    let sibling_of = |i: usize, j: usize| {
-        i != j && p.family[i] == p.family[j] && p.family[i] != rapier_crush::particles::NO_FAMILY
-    };
     (0..p.len())
         .map(|i| {
             (0..p.len())
-                .filter(|&j| sibling_of(i, j))
+                .filter(|&j| i != j && p.are_siblings(i, j))
                 .map(|j| p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).norm())
                 .fold(0.0_f64, f64::max)
                 / p.radius[i]

@@ -448,18 +448,16 @@ fn unreleased_fragments(
     contacts: &dyn ContactSource,
     fraction: f64,
 ) -> Vec<bool> {
-    let family = &particles.family;
     let mut out = vec![false; particles.len()];
     contacts.for_each_contact(&mut |c| {
         let crate::contacts::Partner::Particle(j) = c.partner else {
             return;
         };
         let i = c.particle;
-        if family[i] != family[j] || family[i] == crate::particles::NO_FAMILY {
-            return;
+        if particles.are_siblings(i, j) {
+            out[i] |= c.overlap > fraction * particles.radius[i];
+            out[j] |= c.overlap > fraction * particles.radius[j];
         }
-        out[i] |= c.overlap > fraction * particles.radius[i];
-        out[j] |= c.overlap > fraction * particles.radius[j];
     });
     out
 }

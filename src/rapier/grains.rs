@@ -9,7 +9,7 @@ use crate::contact_law::{ContactLaw, ContactPair, Damping};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
-use crate::particles::{ParticleStore, Sphere, NO_FAMILY};
+use crate::particles::{ParticleStore, Sphere};
 use crate::solver::timestep::{contact_stability_limit, density_scale_for, rayleigh_time};
 use crate::solver::TimeStep;
 use crate::strength::StrengthModel;
@@ -710,8 +710,7 @@ impl GrainState {
             dt,
             live,
         );
-        let siblings = p.family[i] == p.family[j] && p.family[i] != NO_FAMILY;
-        let scale = if siblings && config.release_time > 0.0 {
+        let scale = if p.are_siblings(i, j) && config.release_time > 0.0 {
             ((self.time - p.birth[i]) / config.release_time).clamp(0.0, 1.0)
         } else {
             1.0

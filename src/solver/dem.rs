@@ -1033,8 +1033,7 @@ impl PairContext<'_> {
     /// apart at all.
     #[inline]
     fn siblings(&self, i: usize, j: usize) -> bool {
-        let p = self.p;
-        self.siblings && p.family[i] == p.family[j] && p.family[i] != crate::particles::NO_FAMILY
+        self.siblings && self.p.are_siblings(i, j)
     }
 
     /// The part of a sibling pair's overlap that does not act (m): their initial overlap

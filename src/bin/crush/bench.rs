@@ -442,9 +442,7 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
                 rapier_crush::ContactSource::for_each_contact(&dem, &mut |c| {
                     if let rapier_crush::Partner::Particle(j) = c.partner {
                         let i = c.particle;
-                        if p.family[i] != p.family[j]
-                            || p.family[i] == rapier_crush::particles::NO_FAMILY
-                        {
+                        if !p.are_siblings(i, j) {
                             peak_overlap =
                                 peak_overlap.max(c.overlap / p.radius[i].min(p.radius[j]));
                         }
