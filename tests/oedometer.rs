@@ -143,7 +143,7 @@ fn a_small_crushing_run_writes_the_contract_files() {
         .map(|l| l.split(',').collect())
         .collect();
     assert_eq!(rows.len(), 2);
-    let field = |name: &str| {
+    let text = |name: &str| {
         let k = table
             .lines()
             .next()
@@ -151,9 +151,13 @@ fn a_small_crushing_run_writes_the_contract_files() {
             .split(',')
             .position(|c| c == name)
             .unwrap();
-        rows[0][k].parse::<f64>().unwrap()
+        rows[0][k]
     };
+    let field = |name: &str| text(name).parse::<f64>().unwrap();
     assert_eq!(field("q0_mpa"), 6.0);
+    // The settings that change the model are named, even when they are the defaults.
+    assert_eq!(text("lever"), "surface");
+    assert_eq!(text("comminution_limit_mm"), "");
     assert_eq!(field("particles"), last.particles as f64);
     assert_eq!(field("e_last"), last.voids_ratio);
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());

@@ -8,6 +8,7 @@ use clap::Args;
 use rapier_crush::scenario::{Kind, OedometerSetup, Scenario};
 use rapier_crush::scene::{OedometerRun, OedometerSummary, Stage};
 use rapier_crush::strength::{Distribution, NamedSizeLaw, SizeLaw};
+use rapier_crush::Lever;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -33,6 +34,8 @@ struct Row {
     size_law: String,
     distribution: &'static str,
     fragments: usize,
+    /// Where each contact force acts in the particle stress (`breakage.lever`).
+    lever: &'static str,
     comminution_limit_mm: Option<f64>,
     stages: Vec<Stage>,
     e0: f64,
@@ -137,6 +140,7 @@ fn read_row(dir: &Path) -> Result<Row> {
         size_law: size_law_name(&strength.size_law, strength.modulus),
         distribution: distribution_name(strength.distribution),
         fragments: setup.breakage.mechanism.count(),
+        lever: lever_name(setup.breakage.lever),
         comminution_limit_mm: strength.comminution_limit.map(|d| d * 1e3),
         stages: summary.stages.clone(),
         e0: summary.initial_voids_ratio,
@@ -161,6 +165,13 @@ fn size_law_name(law: &SizeLaw, m: f64) -> String {
     format!("{name} (b = {:.3})", law.exponent(m))
 }
 
+fn lever_name(lever: Lever) -> &'static str {
+    match lever {
+        Lever::Surface => "surface",
+        Lever::MidOverlap => "mid-overlap",
+    }
+}
+
 fn distribution_name(d: Distribution) -> &'static str {
     match d {
         Distribution::Weibull => "Weibull",
@@ -176,14 +187,14 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| run | q0 (MPa) | m | size law | distribution | fragments | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | N | wall (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | N | wall (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.0} |",
+            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.0} |",
             r.label,
             match (r.complete, r.halted) {
                 (true, _) => "",
@@ -195,6 +206,7 @@ fn markdown(rows: &[Row]) -> String {
             r.size_law,
             r.distribution,
             r.fragments,
+            r.lever,
             opt(r.comminution_limit_mm, 2),
             last.target_stress / 1e6,
             r.e0,
@@ -215,18 +227,20 @@ fn markdown(rows: &[Row]) -> String {
 
 fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "run,q0_mpa,modulus,fragments,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted\n",
+        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted\n",
     );
     let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.label.replace(',', ";"),
             r.q0_mpa,
             r.modulus,
             r.fragments,
+            r.lever,
+            num(r.comminution_limit_mm),
             last.target_stress / 1e6,
             r.e0,
             last.voids_ratio,
