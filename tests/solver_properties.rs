@@ -425,10 +425,11 @@ fn a_skin_cap_on_crowds_leaves_scattered_fines_alone() {
 /// A fine caught in a grain's wall contact can lie wholly inside the wall, and is then
 /// buried, not escaped: a 1 mm-radius grain pressed 10 µm into the floor (the overlap a
 /// 60 N wall contact at 30 MPa gives) with a 0.5 µm fragment 2 µm below the floor's
-/// surface, under the grain. A sphere wholly beyond the floor that touches nothing
-/// inside has left the cell, and the error names it.
+/// surface, under the grain. A fine as deep that touches nothing inside, the grain
+/// having moved off, is counted too while it is not moving further in; moving further
+/// in, it has left the cell, and the error names it.
 #[test]
-fn a_fine_inside_a_grains_wall_contact_is_buried_and_a_lone_sphere_has_escaped() {
+fn a_fine_inside_a_wall_is_buried_unless_it_moves_further_in_alone() {
     let (r, fine) = (1e-3, 0.5e-6);
     let mut dem = DemSolver::new(vec![quartz()], DemConfig::default());
     dem.add_wall(Wall::new(WallShape::Plane {
@@ -442,12 +443,47 @@ fn a_fine_inside_a_grains_wall_contact_is_buried_and_a_lone_sphere_has_escaped()
         .has_escaped(&dem.particles().position[1], fine));
     assert_eq!(dem.check_contained(), Ok(1));
 
-    dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
+    let lone = dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
+    assert_eq!(dem.check_contained(), Ok(2), "at rest in the wall");
+    dem.set_velocity(lone, Vector::new(0.0, 0.0, 0.5));
+    assert_eq!(dem.check_contained(), Ok(2), "on its way back in");
+    dem.set_velocity(lone, Vector::new(0.0, 0.0, -0.5));
     let message = dem.check_contained().unwrap_err();
     assert!(
         message.starts_with(
             "particle 2 (id 2, r = 5.000e-7 m) has left the cell through wall 0 (a plane)"
-        ),
+        ) && message.ends_with("moves further out at 5.000e-1 m/s"),
         "{message}"
+    );
+}
+
+/// A fine left alone deep inside the solid floor is pushed back out by its wall contact
+/// within a few steps, and no containment check on the way calls it escaped: the state
+/// that `check_contained` counts with the buried is a transient, not a lost particle.
+#[test]
+fn a_lone_fine_deep_in_the_floor_is_pushed_back_into_the_cell() {
+    let fine = 0.5e-6;
+    let mut dem = DemSolver::new(vec![quartz()], DemConfig::default());
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
+    dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, -2e-6), fine, 0));
+    let beyond = |dem: &DemSolver| {
+        dem.walls()[0]
+            .shape
+            .has_escaped(&dem.particles().position[0], fine)
+    };
+    let mut steps = 0;
+    while beyond(&dem) {
+        assert_eq!(dem.check_contained(), Ok(1), "step {steps}");
+        dem.step();
+        steps += 1;
+        assert!(steps < 100, "still wholly in the floor after {steps} steps");
+    }
+    assert_eq!(dem.check_contained(), Ok(0));
+    assert!(
+        dem.particles().velocity[0].z > 0.0,
+        "moving back into the cell"
     );
 }

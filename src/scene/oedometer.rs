@@ -64,7 +64,8 @@ pub struct Stage {
     pub inertia_raises: u64,
     /// The most particles found buried in a wall at one containment check of the level:
     /// fines wholly beyond a wall's surface, held there inside a larger neighbour's wall
-    /// contact (see [`DemSolver::check_contained`]; `dem` only, 0 for rapier).
+    /// contact or, that neighbour gone, on their way back out (see
+    /// [`DemSolver::check_contained`]; `dem` only, 0 for rapier).
     #[serde(default)]
     pub buried_in_walls: usize,
     /// The ratio d_max/d_min of the largest to the smallest particle at the end of the

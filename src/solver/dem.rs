@@ -388,10 +388,15 @@ impl DemSolver {
     /// if it still overlaps a particle that is not wholly beyond that wall. That is what
     /// soft contacts do with fines: a 2 mm grain pressed on the cylinder at 30 MPa
     /// overlaps it by about 10 µm, so a sub-micron fragment caught in that contact sits
-    /// inside both, held by its own contacts with the grain and the solid wall. A sphere
-    /// wholly beyond a wall that touches nothing on the inside has escaped. The test for
-    /// a neighbour is a pass over all particles, made only for the rare sphere wholly
-    /// beyond a wall, so that it does not depend on the pair lists being current.
+    /// inside both, held by its own contacts with the grain and the solid wall. When the
+    /// grain moves off, the fine touches nothing inside but is still in its deep contact
+    /// with the solid wall, which pushes it back out within a few steps: it is counted
+    /// with the buried as long as it is not moving further into the wall. A sphere wholly
+    /// beyond a wall that touches nothing inside and moves further out (relative to the
+    /// wall) has escaped: no contact holds it, and the wall's own force has not turned
+    /// it. The test for a neighbour is a pass over all particles, made only for the rare
+    /// sphere wholly beyond a wall, so that it does not depend on the pair lists being
+    /// current.
     ///
     /// [`WallShape::has_escaped`]: crate::WallShape::has_escaped
     pub fn check_contained(&self) -> Result<usize, String> {
@@ -405,9 +410,10 @@ impl DemSolver {
                         && !beyond(j)
                         && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
                 });
-                if !held {
+                let outward = outward_speed(wall, &p.position[i], p.radius[i], &p.velocity[i]);
+                if !held && outward > 0.0 {
                     return Err(format!(
-                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall and touches no particle inside",
+                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall, touches no particle inside and moves further out at {outward:.3e} m/s",
                         i, p.id[i], p.radius[i], wall.shape.kind(), self.time
                     ));
                 }
@@ -1060,6 +1066,15 @@ impl PairContext<'_> {
         }
         ((self.time - self.p.birth[i]) / self.release).clamp(0.0, 1.0)
     }
+}
+
+/// The speed (m/s) at which a sphere at `x` of radius `r` moving at `v` goes further into
+/// `wall`, relative to the wall's own motion: positive when it moves away from the cell
+/// along the wall's outward normal there, 0 where the wall does not reach it.
+fn outward_speed(wall: &Wall, x: &Vector, r: f64, v: &Vector) -> f64 {
+    wall.shape
+        .touch(x, r)
+        .map_or(0.0, |t| (v - wall.velocity).dot(&t.normal))
 }
 
 /// Evaluates one particle–wall candidate.

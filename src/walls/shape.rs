@@ -136,8 +136,9 @@ impl WallShape {
     /// centre that is merely past its surface back (a deep contact, as a tiny fragment
     /// squeezed against the wall by a large grain makes). A sphere wholly inside the wall
     /// has either left its container or been buried there by a larger neighbour's wall
-    /// contact; [`DemSolver::check_contained`](crate::DemSolver::check_contained) tells
-    /// the two apart.
+    /// contact (and is pushed back out once the neighbour lets go);
+    /// [`DemSolver::check_contained`](crate::DemSolver::check_contained) tells the two
+    /// apart.
     pub fn has_escaped(&self, x: &Vector, r: f64) -> bool {
         match *self {
             WallShape::Plane { point, normal } => (x - point).dot(&normal) < -r,
