@@ -62,8 +62,10 @@ enum Command {
         max_stress_mpa: Option<f64>,
         /// New neighbour settings for the levels still to load, as a scenario's
         /// `neighbor` block, e.g. '{"skin_floor": 0.25, "skin_cap": 1}'. They change
-        /// only when the lists are rebuilt, never a contact; the change and the level it
-        /// took effect at are appended to NEIGHBOR_CHANGES_FILE in the run directory.
+        /// only when the lists are rebuilt, never a contact, but a rebuild also re-sorts
+        /// the particles, so from there the run parts from the old settings' by
+        /// round-off; the change and the level it took effect at are appended to
+        /// NEIGHBOR_CHANGES_FILE in the run directory.
         #[arg(long)]
         neighbor: Option<String>,
     },
