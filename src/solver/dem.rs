@@ -393,8 +393,8 @@ impl DemSolver {
     /// with the solid wall, which pushes it back out within a few steps: it is counted
     /// with the buried as long as it is not moving further into the wall. A sphere wholly
     /// beyond a wall that touches nothing inside and moves further out (relative to the
-    /// wall) has escaped: no contact holds it, and the wall's own force has not turned
-    /// it. The test for a neighbour is a pass over all particles, made only for the rare
+    /// wall), or lies out of the wall's reach, has escaped: no contact holds it, and the
+    /// wall's own force has not turned it. The test for a neighbour is a pass over all particles, made only for the rare
     /// sphere wholly beyond a wall, so that it does not depend on the pair lists being
     /// current.
     ///
@@ -411,9 +411,13 @@ impl DemSolver {
                         && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
                 });
                 let outward = outward_speed(wall, &p.position[i], p.radius[i], &p.velocity[i]);
-                if !held && outward > 0.0 {
+                if !held && outward.is_none_or(|v| v > 0.0) {
+                    let how = match outward {
+                        Some(v) => format!("moves further out at {v:.3e} m/s"),
+                        None => "is out of the wall's reach".to_string(),
+                    };
                     return Err(format!(
-                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall, touches no particle inside and moves further out at {outward:.3e} m/s",
+                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall, touches no particle inside and {how}",
                         i, p.id[i], p.radius[i], wall.shape.kind(), self.time
                     ));
                 }
@@ -1070,11 +1074,13 @@ impl PairContext<'_> {
 
 /// The speed (m/s) at which a sphere at `x` of radius `r` moving at `v` goes further into
 /// `wall`, relative to the wall's own motion: positive when it moves away from the cell
-/// along the wall's outward normal there, 0 where the wall does not reach it.
-fn outward_speed(wall: &Wall, x: &Vector, r: f64, v: &Vector) -> f64 {
+/// along the wall's outward normal there. `None` where the wall does not reach it, so
+/// that nothing would push it back.
+fn outward_speed(wall: &Wall, x: &Vector, r: f64, v: &Vector) -> Option<f64> {
     wall.shape
         .touch(x, r)
-        .map_or(0.0, |t| (v - wall.velocity).dot(&t.normal))
+        .filter(|t| t.overlap > 0.0)
+        .map(|t| (v - wall.velocity).dot(&t.normal))
 }
 
 /// Evaluates one particle–wall candidate.
