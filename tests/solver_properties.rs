@@ -442,6 +442,13 @@ fn a_fine_inside_a_wall_is_buried_unless_it_moves_further_in_alone() {
         .shape
         .has_escaped(&dem.particles().position[1], fine));
     assert_eq!(dem.check_contained(), Ok(1));
+    dem.set_velocity(1, Vector::new(0.0, 0.0, -0.5));
+    assert_eq!(
+        dem.check_contained(),
+        Ok(1),
+        "held by the grain while moving in"
+    );
+    dem.set_velocity(1, Vector::zeros());
 
     let lone = dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
     assert_eq!(dem.check_contained(), Ok(2), "at rest in the wall");

@@ -394,9 +394,9 @@ impl DemSolver {
     /// with the buried as long as it is not moving further into the wall. A sphere wholly
     /// beyond a wall that touches nothing inside and moves further out (relative to the
     /// wall), or lies out of the wall's reach, has escaped: no contact holds it, and the
-    /// wall's own force has not turned it. The test for a neighbour is a pass over all particles, made only for the rare
-    /// sphere wholly beyond a wall, so that it does not depend on the pair lists being
-    /// current.
+    /// wall's own force has not turned it. The test for a neighbour is a pass over all
+    /// particles, made only for the rare sphere wholly beyond a wall that is moving
+    /// further out, so that it does not depend on the pair lists being current.
     ///
     /// [`WallShape::has_escaped`]: crate::WallShape::has_escaped
     pub fn check_contained(&self) -> Result<usize, String> {
@@ -405,13 +405,17 @@ impl DemSolver {
         for (w, wall) in self.walls.iter().enumerate() {
             let beyond = |i: usize| wall.shape.has_escaped(&p.position[i], p.radius[i]);
             for i in (0..p.len()).filter(|&i| beyond(i)) {
-                let held = (0..p.len()).any(|j| {
-                    j != i
-                        && !beyond(j)
-                        && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
-                });
+                let held = || {
+                    (0..p.len()).any(|j| {
+                        j != i
+                            && !beyond(j)
+                            && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
+                    })
+                };
                 let outward = outward_speed(wall, &p.position[i], p.radius[i], &p.velocity[i]);
-                if !held && outward.is_none_or(|v| v > 0.0) {
+                // The scan for a neighbour is O(N); a sphere the wall is pushing back
+                // needs none.
+                if outward.is_none_or(|v| v > 0.0) && !held() {
                     let how = match outward {
                         Some(v) => format!("moves further out at {v:.3e} m/s"),
                         None => "is out of the wall's reach".to_string(),
