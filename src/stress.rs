@@ -9,13 +9,19 @@
 //! * [`Lever::Surface`] (default), l = r: the undeformed surface, the average stress
 //!   theorem with lever and volume in the undeformed configuration; diametral loading
 //!   gives exactly q = 0.9003 F/d² (eq. 3) at any overlap.
-//! * [`Lever::MidOverlap`], l = r − δ/2: the contact point of PFC3D's
+//! * [`Lever::MidOverlap`], l = max(r − δ/2, 0): the contact point of PFC3D's
 //!   force–displacement law, at the middle of the overlap δ, which is where the paper's
 //!   stress tensors came from ("the stress tensor function within PFC3D"). For two
 //!   spheres of one material it is also the centre of the Hertz contact plane, since
 //!   each surface gives way by δ/2. A sphere squeezed between two diametral forces F
 //!   has q = 0.9003 (F/d²)(1 − δ/(2r)), eq. (3) less 0.7 % at failure in the silica
-//!   single-particle test; a fine pressed into a large grain by δ = 2r feels no stress.
+//!   single-particle test. Along the line of centres the overlap is the segment from
+//!   the sphere's near surface to δ − r beyond its centre, clipped at its far surface:
+//!   its middle is r − δ/2 from the centre until δ = 2r, and the centre itself once the
+//!   sphere lies wholly inside its neighbour or a wall. So a fine pressed in by its
+//!   diameter or more feels no stress from that contact; r − δ/2 unclipped would put
+//!   the force outside the fine, on its far side, and stress it the more the deeper it
+//!   sinks.
 //!
 //! The two differ by δ/(2r), which is small for ordinary contacts and large only for
 //! fines squeezed deep into larger neighbours: with the surface lever such a fine is
@@ -37,17 +43,18 @@ pub enum Lever {
     /// l = r, the undeformed surface: exactly eq. (3) under diametral loading.
     #[default]
     Surface,
-    /// l = r − δ/2, the middle of the overlap δ: PFC3D's contact point, as in the paper.
+    /// l = max(r − δ/2, 0), the middle of the overlap δ: PFC3D's contact point, as in
+    /// the paper, and the centre for a sphere wholly inside its neighbour (δ ≥ 2r).
     MidOverlap,
 }
 
 impl Lever {
-    /// The lever (m) of a contact of overlap `overlap` (m) on a sphere of radius `r` (m).
-    /// Negative for a sphere pressed more than its diameter into a neighbour.
+    /// The lever (m) of a contact of overlap `overlap` (m) on a sphere of radius `r` (m),
+    /// never negative: the middle of the overlap lies inside the sphere.
     #[inline]
     pub fn arm(self, r: f64, overlap: f64) -> f64 {
         match self {
-            Lever::MidOverlap => r - 0.5 * overlap,
+            Lever::MidOverlap => (r - 0.5 * overlap).max(0.0),
             Lever::Surface => r,
         }
     }
@@ -189,13 +196,34 @@ mod tests {
     }
 
     #[test]
-    fn a_sphere_pressed_in_by_its_diameter_feels_no_stress_at_mid_overlap() {
+    fn a_sphere_pressed_in_by_its_diameter_or_more_feels_no_stress_at_mid_overlap() {
         let (r, f) = (1e-5, 2.0);
-        let pressed = diametral(r, f, 2.0 * r, Lever::MidOverlap);
-        assert!(pressed.norm() < 1e-9 * f / (r * r), "{pressed}");
+        for depth in [2.0, 2.5, 40.0] {
+            let pressed = diametral(r, f, depth * r, Lever::MidOverlap);
+            assert!(
+                pressed.norm() < 1e-9 * f / (r * r),
+                "δ = {depth} r: {pressed}"
+            );
+        }
         assert!(
             octahedral_shear(&diametral(r, f, 2.0 * r, Lever::Surface)) > 0.8 * f / (4.0 * r * r)
         );
+    }
+
+    #[test]
+    fn the_mid_overlap_lever_is_the_middle_of_the_overlap_segment() {
+        // A sphere of radius r at the origin and a neighbour of radius R whose centre
+        // lies at −(r + R − δ) on the line of centres: both hold the segment
+        // [−r, min(r, δ − r)], whose middle lies at −l, towards the neighbour.
+        let (r, big): (f64, f64) = (1e-5, 1e-3);
+        for depth in [0.0, 0.3, 1.0, 1.9, 2.0, 3.0, 50.0] {
+            let overlap = depth * r;
+            let far_end = (overlap - r).min(r);
+            let middle = 0.5 * (far_end - r);
+            let arm = Lever::MidOverlap.arm(r, overlap);
+            assert!((arm + middle).abs() < 1e-12 * r, "δ = {depth} r: {arm}");
+            assert!(Lever::MidOverlap.arm(big, overlap) > 0.0);
+        }
     }
 
     #[test]

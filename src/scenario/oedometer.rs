@@ -83,7 +83,8 @@ pub struct BreakageSpec {
     #[serde(default)]
     pub release_overlap: Option<f64>,
     /// Where contact forces act in the particles' stress tensors: `"surface"` (default,
-    /// r from the centre) or `"mid_overlap"` (the paper's PFC3D contact point, r − δ/2).
+    /// r from the centre) or `"mid_overlap"` (the paper's PFC3D contact point, the middle
+    /// of the overlap, max(r − δ/2, 0)).
     #[serde(default)]
     pub lever: Lever,
 }
