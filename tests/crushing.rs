@@ -491,12 +491,16 @@ fn the_layer_stresses_a_deeply_pressed_fine_by_its_lever() {
     let strength_model =
         StrengthModel::weibull(3.3, 37.5e6, 2e-3).with_distribution(Distribution::Single);
     // (overlap / r, lever, broken): the surface lever sees q = 0.9 F/d² = 2 × strength at
-    // any overlap; at mid-overlap q shrinks by 1 − δ/(2r), to 0.5 × strength at δ = 1.5 r.
+    // any overlap; at mid-overlap q shrinks by 1 − δ/(2r), to 0.5 × strength at δ = 1.5 r,
+    // and is nil once the fine is pressed in past its diameter (the lever is clipped at
+    // its centre; unclipped, δ = 5 r would read 3 × strength).
     for (ratio, lever, broken) in [
         (0.1, Lever::Surface, 1),
         (1.5, Lever::Surface, 1),
+        (5.0, Lever::Surface, 1),
         (0.1, Lever::MidOverlap, 1),
         (1.5, Lever::MidOverlap, 0),
+        (5.0, Lever::MidOverlap, 0),
     ] {
         let config = BreakageConfig {
             interval: 0.0,
@@ -519,8 +523,11 @@ fn the_layer_stresses_a_deeply_pressed_fine_by_its_lever() {
         let q = layer.criterion_values(&store, &pressed)[0];
         let expected = match lever {
             Lever::Surface => 2.0 * strength,
-            Lever::MidOverlap => 2.0 * strength * (1.0 - 0.5 * ratio),
+            Lever::MidOverlap => 2.0 * strength * (1.0 - 0.5 * ratio).max(0.0),
         };
-        assert!((q / expected - 1.0).abs() < 1e-9, "{q} vs {expected}");
+        assert!(
+            (q - expected).abs() < 1e-9 * strength,
+            "δ/r = {ratio}, {lever:?}: {q} vs {expected}"
+        );
     }
 }
