@@ -27,8 +27,8 @@
 //! fines squeezed deep into larger neighbours: with the surface lever such a fine is
 //! stressed as if its neighbour only touched its surface. On seed 3's path the
 //! mid-overlap lever carried the density-scaled silica run past the 19 MPa cascade of
-//! the surface lever, to meet another at 22 MPa (`docs/results.md`, "The stress
-//! lever").
+//! the surface lever (`docs/results.md`, "The stress lever"), and clipped at the
+//! centre it carried that seed to 30 MPa (session 22).
 
 use crate::contacts::{ContactSource, Partner};
 use crate::math::{Matrix, Vector};
