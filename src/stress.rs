@@ -28,7 +28,8 @@
 //! stressed as if its neighbour only touched its surface. On seed 3's path the
 //! mid-overlap lever carried the density-scaled silica run past the 19 MPa cascade of
 //! the surface lever (`docs/results.md`, "The stress lever"), and clipped at the
-//! centre it carried that seed to 30 MPa (session 22).
+//! centre it carried that seed to 30 MPa (session 22); `scenarios/silica_sand_scaled.json`
+//! sets it, and seeds 1–4 of that file reach 30 MPa within the hour (session 23).
 
 use crate::contacts::{ContactSource, Partner};
 use crate::math::{Matrix, Vector};

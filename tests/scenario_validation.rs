@@ -251,13 +251,10 @@ fn a_crowd_for_a_skin_cap_needs_the_cap_and_a_whole_number() {
     assert!(parse_error.contains("skin_cap_crowd"), "{parse_error}");
 }
 
-/// The density-scaled silica file, and that file with `field` added to its `breakage`.
-fn scaled_silica_with_breakage(field: &str) -> (String, String) {
-    let file = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/scenarios/silica_sand_scaled.json"
-    );
-    let text = std::fs::read_to_string(file).unwrap();
+/// A silica file from `scenarios/`, and that file with `field` added to its `breakage`.
+fn silica_with_breakage(file: &str, field: &str) -> (String, String) {
+    let path = format!("{}/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
     let with_field = text.replacen(
         "\"interval\": 0.003",
         &format!("\"interval\": 0.003, {field}"),
@@ -268,8 +265,13 @@ fn scaled_silica_with_breakage(field: &str) -> (String, String) {
 
 #[test]
 fn a_release_overlap_must_be_a_positive_fraction() {
-    let with_release =
-        |f: &str| scaled_silica_with_breakage(&format!("\"release_overlap\": {f}")).1;
+    let with_release = |f: &str| {
+        silica_with_breakage(
+            "silica_sand_scaled.json",
+            &format!("\"release_overlap\": {f}"),
+        )
+        .1
+    };
     let setup = Scenario::from_json(&with_release("0.25"))
         .and_then(|s| s.oedometer_setup())
         .unwrap();
@@ -284,8 +286,11 @@ fn a_release_overlap_must_be_a_positive_fraction() {
 #[test]
 fn the_stress_lever_defaults_to_the_surface_and_names_its_field_when_unknown() {
     use rapier_crush::Lever;
-    let with_lever = |l: &str| scaled_silica_with_breakage(&format!("\"lever\": {l}")).1;
-    let text = scaled_silica_with_breakage("").0;
+    // The paper's protocol file leaves the lever to the default; the timed file sets it.
+    let with_lever =
+        |l: &str| silica_with_breakage("silica_sand.json", &format!("\"lever\": {l}")).1;
+    let text = silica_with_breakage("silica_sand.json", "").0;
+    let scaled = silica_with_breakage("silica_sand_scaled.json", "").0;
     let lever_of = |t: &str| {
         Scenario::from_json(t)
             .and_then(|s| s.oedometer_setup())
@@ -294,6 +299,7 @@ fn the_stress_lever_defaults_to_the_surface_and_names_its_field_when_unknown() {
             .lever
     };
     assert_eq!(lever_of(&text), Lever::Surface);
+    assert_eq!(lever_of(&scaled), Lever::MidOverlap);
     assert_eq!(lever_of(&with_lever("\"surface\"")), Lever::Surface);
     assert_eq!(lever_of(&with_lever("\"mid_overlap\"")), Lever::MidOverlap);
     let (field, msg) = error_of(&with_lever("\"centre\""));
