@@ -251,10 +251,15 @@ fn a_crowd_for_a_skin_cap_needs_the_cap_and_a_whole_number() {
     assert!(parse_error.contains("skin_cap_crowd"), "{parse_error}");
 }
 
+/// The text of `file` in `scenarios/`.
+fn scenario_text(file: &str) -> String {
+    let path = format!("{}/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(path).unwrap()
+}
+
 /// A silica file from `scenarios/`, and that file with `field` added to its `breakage`.
 fn silica_with_breakage(file: &str, field: &str) -> (String, String) {
-    let path = format!("{}/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(path).unwrap();
+    let text = scenario_text(file);
     let with_field = text.replacen(
         "\"interval\": 0.003",
         &format!("\"interval\": 0.003, {field}"),
@@ -309,15 +314,11 @@ fn the_stress_lever_defaults_to_the_surface_and_names_its_field_when_unknown() {
 
 #[test]
 fn a_halt_size_ratio_must_lie_above_the_samples_own() {
-    let scenario = |name: &str| {
-        let file = format!("{}/scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
-        std::fs::read_to_string(file).unwrap()
-    };
     let with_halt = |text: &str, from: &str, ratio: &str| {
         assert!(text.contains(from), "test setup: {from}");
         text.replacen(from, &format!("{from}, \"halt_size_ratio\": {ratio}"), 1)
     };
-    let scaled = scenario("silica_sand_scaled.json");
+    let scaled = scenario_text("silica_sand_scaled.json");
     let halt_of = |t: &str| {
         Scenario::from_json(t)
             .and_then(|s| s.oedometer_setup())
@@ -332,7 +333,7 @@ fn a_halt_size_ratio_must_lie_above_the_samples_own() {
         assert!(msg.contains("above the sample's d_max/d_min of 1"), "{msg}");
     }
     // Fig. 11's grading spans 1.3–3.0 mm: a limit of 2 would halt at its first breakage.
-    let graded = scenario("fig11_graded.json");
+    let graded = scenario_text("fig11_graded.json");
     let graded_with = |r: &str| with_halt(&graded, "\"max_platen_speed\": 0.1", r);
     assert_eq!(halt_of(&graded_with("1000")).unwrap(), Some(1000.0));
     let (field, msg) = error_of(&graded_with("2"));
