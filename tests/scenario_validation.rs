@@ -257,15 +257,11 @@ fn scenario_text(file: &str) -> String {
     std::fs::read_to_string(path).unwrap()
 }
 
-/// A silica file from `scenarios/`, and that file with `field` added to its `breakage`.
-fn silica_with_breakage(file: &str, field: &str) -> (String, String) {
-    let text = scenario_text(file);
-    let with_field = text.replacen(
-        "\"interval\": 0.003",
-        &format!("\"interval\": 0.003, {field}"),
-        1,
-    );
-    (text, with_field)
+/// A silica file from `scenarios/` with `field` added to its `breakage`.
+fn silica_with_breakage(file: &str, field: &str) -> String {
+    let (text, interval) = (scenario_text(file), "\"interval\": 0.003");
+    assert!(text.contains(interval), "test setup: {file} has {interval}");
+    text.replacen(interval, &format!("{interval}, {field}"), 1)
 }
 
 #[test]
@@ -275,7 +271,6 @@ fn a_release_overlap_must_be_a_positive_fraction() {
             "silica_sand_scaled.json",
             &format!("\"release_overlap\": {f}"),
         )
-        .1
     };
     let setup = Scenario::from_json(&with_release("0.25"))
         .and_then(|s| s.oedometer_setup())
@@ -292,10 +287,9 @@ fn a_release_overlap_must_be_a_positive_fraction() {
 fn the_stress_lever_defaults_to_the_surface_and_names_its_field_when_unknown() {
     use rapier_crush::Lever;
     // The paper's protocol file leaves the lever to the default; the timed file sets it.
-    let with_lever =
-        |l: &str| silica_with_breakage("silica_sand.json", &format!("\"lever\": {l}")).1;
-    let text = silica_with_breakage("silica_sand.json", "").0;
-    let scaled = silica_with_breakage("silica_sand_scaled.json", "").0;
+    let with_lever = |l: &str| silica_with_breakage("silica_sand.json", &format!("\"lever\": {l}"));
+    let text = scenario_text("silica_sand.json");
+    let scaled = scenario_text("silica_sand_scaled.json");
     let lever_of = |t: &str| {
         Scenario::from_json(t)
             .and_then(|s| s.oedometer_setup())
