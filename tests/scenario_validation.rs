@@ -334,3 +334,29 @@ fn a_halt_size_ratio_must_lie_above_the_samples_own() {
     assert_eq!(field, "loading.halt_size_ratio", "{msg}");
     assert!(msg.contains("2.307"), "{msg}");
 }
+
+/// Every file in `scenarios/` parses and validates, and `scenarios/README.md` names it:
+/// the figure files are run only in long sessions, so a field renamed in the library
+/// must fail here rather than at the start of an hour-long run.
+#[test]
+fn every_scenario_file_is_valid_and_named_in_the_readme() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    let mut files = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if let Err(e) = Scenario::from_file(&path) {
+            panic!("scenarios/{name}: {e}");
+        }
+        assert!(
+            readme.contains(&name),
+            "scenarios/README.md does not name {name}"
+        );
+        files += 1;
+    }
+    assert!(files > 0, "no scenario files in {}", dir.display());
+}
