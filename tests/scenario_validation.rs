@@ -251,10 +251,14 @@ fn a_crowd_for_a_skin_cap_needs_the_cap_and_a_whole_number() {
     assert!(parse_error.contains("skin_cap_crowd"), "{parse_error}");
 }
 
+/// The project's `scenarios/` directory.
+fn scenarios_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+}
+
 /// The text of `file` in `scenarios/`.
 fn scenario_text(file: &str) -> String {
-    let path = format!("{}/scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
-    std::fs::read_to_string(path).unwrap()
+    std::fs::read_to_string(scenarios_dir().join(file)).unwrap()
 }
 
 /// A silica file from `scenarios/` with `field` added to its `breakage`.
@@ -340,8 +344,7 @@ fn a_halt_size_ratio_must_lie_above_the_samples_own() {
 /// must fail here rather than at the start of an hour-long run.
 #[test]
 fn every_scenario_file_is_valid_and_named_in_the_readme() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+    let (dir, readme) = (scenarios_dir(), scenario_text("README.md"));
     let mut files = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
