@@ -13,6 +13,7 @@
 //! * [`analysis`]: compression indices, grading curves, fractal dimensions, contact
 //!   statistics;
 //! * [`contacts`]: the narrow interface through which stress and breakage see contacts;
+//! * [`equilibrium`]: the unbalanced-force ratio that says when a packing is static;
 //! * `rapier` (feature `rapier`): crushable grains inside any rapier3d-f64 app, with the
 //!   project's Hertz–Mindlin contacts (`rapier-hertz`) or rapier's solver
 //!   (`rapier-native`);
@@ -27,6 +28,7 @@ pub mod analysis;
 pub mod breakage;
 pub mod contact_law;
 pub mod contacts;
+pub mod equilibrium;
 pub mod io;
 pub mod material;
 pub mod math;

@@ -175,7 +175,7 @@ fn mass_and_momentum_are_conserved_over_many_generations() {
     {
         dem.step();
         let before = dem.particles().momentum();
-        let n = layer.step(&mut dem);
+        let n = layer.step(&mut dem).unwrap_or(0);
         if n > 0 {
             broken += n;
             // A pass replaces particles without changing momentum (no force acts).

@@ -604,3 +604,66 @@ fn a_run_halts_at_the_pass_whose_breakage_passes_its_size_ratio() {
     assert_eq!(md.matches("(halted on its size ratio)").count(), 1, "{md}");
     std::fs::remove_dir_all(&base).ok();
 }
+
+#[test]
+fn an_early_pass_run_resumes_bit_for_bit_and_passes_between_min_interval_and_interval() {
+    let (interval, min_interval) = (0.0005, 1e-4);
+    let early = SMALL.replacen(
+        "\"interval\": 0.0005",
+        &format!(
+            "\"interval\": {interval}, \"early_pass\": {{ \"unbalanced_force_ratio\": 1e-3, \"min_interval\": {min_interval} }}"
+        ),
+        1,
+    );
+    assert_ne!(early, SMALL, "test setup: SMALL has the interval");
+    let s = Scenario::from_json(&early).unwrap();
+    let setup = s.oedometer_setup().unwrap();
+    let (base, [whole, split]) = run_dirs("early", ["whole", "split"]);
+    let mut uninterrupted = prepare(&s, &setup);
+    let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
+    assert!(reference.complete);
+    let mut first = prepare(&s, &setup);
+    first.run(&split, Some(2), false).unwrap();
+    drop(first);
+    let mut resumed = OedometerRun::resume(&split).unwrap();
+    let continued = resumed.run(&split, None, false).unwrap().clone();
+    assert_eq!(physics_of(continued), physics_of(reference.clone()));
+    assert_eq!(
+        uninterrupted.solver().particles().position,
+        resumed.solver().particles().position,
+        "positions must agree bit for bit"
+    );
+
+    // Passes never come closer than min_interval, and a level's settling pass (the
+    // one that found nothing to break, when the level is recorded) can come before the
+    // interval is over: the packing was at rest sooner. With the paper's fixed
+    // interval the settling pass is always a whole interval after the last breakage.
+    let mut times: Vec<f64> = uninterrupted
+        .layer()
+        .events()
+        .iter()
+        .map(|e| e.time)
+        .collect();
+    times.dedup();
+    let gaps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(
+        gaps.len() >= 5,
+        "the run must break grains at several passes"
+    );
+    let at_least_min = |g: f64| g >= min_interval * (1.0 - 1e-9);
+    assert!(gaps.iter().all(|&g| at_least_min(g)), "{gaps:?}");
+    let settling: Vec<f64> = reference
+        .stages
+        .iter()
+        .filter_map(|st| {
+            let last = times.iter().rev().find(|&&t| t <= st.time)?;
+            Some(st.time - last)
+        })
+        .collect();
+    assert!(settling.iter().all(|&g| at_least_min(g)), "{settling:?}");
+    assert!(
+        settling.iter().any(|&g| g < 0.9 * interval),
+        "no early settling pass among {settling:?}"
+    );
+    std::fs::remove_dir_all(&base).ok();
+}

@@ -288,6 +288,55 @@ fn a_release_overlap_must_be_a_positive_fraction() {
 }
 
 #[test]
+fn an_early_pass_needs_a_positive_ratio_and_a_min_interval_inside_the_interval() {
+    let with_early = |ratio: &str, min: &str| {
+        silica_with_breakage(
+            "silica_sand_scaled.json",
+            &format!(
+                "\"early_pass\": {{\"unbalanced_force_ratio\": {ratio}, \"min_interval\": {min}}}"
+            ),
+        )
+    };
+    let setup = Scenario::from_json(&with_early("1e-4", "3e-4"))
+        .and_then(|s| s.oedometer_setup())
+        .unwrap();
+    let early = setup.breakage.early_pass.unwrap();
+    assert_eq!(
+        (early.unbalanced_force_ratio, early.min_interval),
+        (1e-4, 3e-4)
+    );
+    for (ratio, min, bad_field, why) in [
+        ("0", "3e-4", "unbalanced_force_ratio", "positive"),
+        ("-1e-4", "3e-4", "unbalanced_force_ratio", "positive"),
+        ("1e-4", "0", "min_interval", "positive"),
+        (
+            "1e-4",
+            "0.003",
+            "min_interval",
+            "shorter than breakage.interval",
+        ),
+        (
+            "1e-4",
+            "0.01",
+            "min_interval",
+            "shorter than breakage.interval",
+        ),
+    ] {
+        let (field, msg) = error_of(&with_early(ratio, min));
+        assert_eq!(field, format!("breakage.early_pass.{bad_field}"), "{msg}");
+        assert!(msg.contains(why), "{msg}");
+    }
+    let (field, msg) = error_of(&silica_with_breakage(
+        "silica_sand_scaled.json",
+        "\"early_pass\": {\"ratio\": 1e-4, \"min_interval\": 3e-4}",
+    ));
+    assert!(
+        field.starts_with("breakage") && msg.contains("ratio"),
+        "{field}: {msg}"
+    );
+}
+
+#[test]
 fn the_stress_lever_defaults_to_the_surface_and_names_its_field_when_unknown() {
     use rapier_crush::Lever;
     // The paper's protocol file leaves the lever to the default; the timed file sets it.

@@ -3,8 +3,10 @@
 //! unchanged on any solver variant.
 
 use super::criterion::Criterion;
+use super::early_pass::EarlyPass;
 use super::mechanism::Mechanism;
 use crate::contacts::ContactSource;
+use crate::equilibrium::unbalanced_force_ratio;
 use crate::math::{Matrix, Vector};
 use crate::particles::{MaterialId, ParticleStore};
 use crate::strength::StrengthModel;
@@ -20,6 +22,9 @@ pub trait Crushable: ContactSource {
     fn particle_store(&self) -> &ParticleStore;
     /// Simulated time (s).
     fn sim_time(&self) -> f64;
+    /// Gravity on the particles (m/s²): what the contacts of a static packing balance,
+    /// read by [`EarlyPass`]'s unbalanced-force ratio.
+    fn gravity(&self) -> Vector;
     /// Removes each broken particle and inserts its fragments; returns the new ids of
     /// each breakage's fragments, in order.
     fn apply_breakages(&mut self, breakages: &[Breakage]) -> Vec<Vec<u64>>;
@@ -32,8 +37,13 @@ pub struct BreakageConfig {
     pub criterion: Criterion,
     /// Fragment count and arrangement.
     pub mechanism: Mechanism,
-    /// Simulated time between passes (s); the paper used 0.003 s.
+    /// Simulated time between passes (s); the paper used 0.003 s. With
+    /// [`Self::early_pass`], the longest time between passes.
     pub interval: f64,
+    /// Run a pass before `interval` is over once the packing is static; `None`
+    /// (default) runs every pass after exactly `interval`, as the paper does.
+    #[serde(default)]
+    pub early_pass: Option<EarlyPass>,
     /// Largest overlap with a sibling, as a fraction of the fragment's radius, at which
     /// a fragment is tested for breakage; `None` (default) tests every particle, as the
     /// paper does. The paper places fragments overlapping inside their parent (1.48
@@ -57,12 +67,20 @@ pub struct BreakageConfig {
     pub lever: Lever,
 }
 
+impl BreakageConfig {
+    /// Simulated time from a pass to the first moment the next may run (s).
+    fn first_look(&self) -> f64 {
+        self.early_pass.map_or(self.interval, |e| e.min_interval)
+    }
+}
+
 impl Default for BreakageConfig {
     fn default() -> Self {
         Self {
             criterion: Criterion::OctahedralShear,
             mechanism: Mechanism::Split2,
             interval: 0.003,
+            early_pass: None,
             release_overlap: None,
             lever: Lever::Surface,
         }
@@ -154,7 +172,12 @@ pub struct CrushingLayer {
     /// Indexed by particle id; `None` until registered.
     grains: Vec<Option<Grain>>,
     events: Vec<BreakageEvent>,
+    /// The next time a pass may run, or [`EarlyPass`] probes the packing (s).
     next_pass: f64,
+    /// When the last pass ran or the clock was restarted (s); 0 in checkpoints written
+    /// before early passes existed, which never have one.
+    #[serde(default)]
+    last_pass: f64,
     stress: Vec<Matrix>,
     /// Fragments the last pass did not test because they were not yet released.
     #[serde(skip)]
@@ -170,7 +193,8 @@ impl CrushingLayer {
             rng: ChaCha8Rng::seed_from_u64(seed),
             grains: Vec::new(),
             events: Vec::new(),
-            next_pass: config.interval,
+            next_pass: config.first_look(),
+            last_pass: 0.0,
             stress: Vec::new(),
             held: 0,
         }
@@ -240,15 +264,37 @@ impl CrushingLayer {
         self.held
     }
 
-    /// Whether a pass is due at `time` (s).
+    /// Whether a pass, or with [`EarlyPass`] a probe of the packing, is due at
+    /// `time` (s).
     pub fn is_due(&self, time: f64) -> bool {
         time >= self.next_pass
     }
 
-    /// Postpones the next pass to `interval` after `time`: used to wait for the
-    /// artificial energy of new fragments to dissipate.
+    /// Postpones the next pass to `interval` after `time` (to `min_interval` with
+    /// [`EarlyPass`]): used to wait for the artificial energy of new fragments to
+    /// dissipate.
     pub fn restart_clock(&mut self, time: f64) {
-        self.next_pass = time + self.config.interval;
+        self.last_pass = time;
+        self.next_pass = time + self.config.first_look();
+    }
+
+    /// With [`EarlyPass`], whether the pass due at `time` waits because the packing is
+    /// not yet static and `interval` has not run out; a waiting pass is probed again
+    /// `min_interval / 10` later.
+    fn waits<S: Crushable>(&mut self, solver: &S, time: f64) -> bool {
+        let Some(early) = self.config.early_pass else {
+            return false;
+        };
+        let deadline = self.last_pass + self.config.interval;
+        if time >= deadline {
+            return false;
+        }
+        let ratio = unbalanced_force_ratio(solver.particle_store(), solver, solver.gravity());
+        if ratio <= early.unbalanced_force_ratio {
+            return false;
+        }
+        self.next_pass = (time + early.probe_interval()).min(deadline);
+        true
     }
 
     /// Tests every breakable particle against the current contacts and returns all that
@@ -413,21 +459,23 @@ impl CrushingLayer {
         }
     }
 
-    /// Runs a breakage pass on `solver` if one is due: finds all failures, replaces them
-    /// at once, records them, and schedules the next pass. Returns the number broken.
-    pub fn step<S: Crushable>(&mut self, solver: &mut S) -> usize {
+    /// Runs a breakage pass on `solver` if one is due (and, with [`EarlyPass`], the
+    /// packing is static or the interval is over): finds all failures, replaces them at
+    /// once, records them, and schedules the next pass. Returns the number broken if a
+    /// pass ran, `None` if none did.
+    pub fn step<S: Crushable>(&mut self, solver: &mut S) -> Option<usize> {
         let time = solver.sim_time();
-        if !self.is_due(time) {
-            return 0;
+        if !self.is_due(time) || self.waits(solver, time) {
+            return None;
         }
         self.restart_clock(time);
         let found = self.find_breakages(solver.particle_store(), &*solver);
         if found.is_empty() {
-            return 0;
+            return Some(0);
         }
         let ids = solver.apply_breakages(&found);
         self.record(time, &found, &ids);
-        found.len()
+        Some(found.len())
     }
 }
 
@@ -493,5 +541,106 @@ mod tests {
         let old: BreakageConfig = serde_json::from_value(stored).unwrap();
         assert_eq!(old.lever, Lever::Surface);
         assert_eq!(BreakageConfig::default().lever, Lever::Surface);
+    }
+
+    /// One sphere pushed by a wall with `push` (N) along z and held by another with
+    /// `hold` (N): static when they are equal. Its grain is unbreakable.
+    struct Pushed {
+        store: ParticleStore,
+        contacts: Vec<crate::contacts::ContactRecord>,
+        time: f64,
+    }
+
+    impl Pushed {
+        fn new(push: f64, hold: f64) -> Self {
+            let mut store = ParticleStore::new();
+            store.push_with_mass(
+                crate::particles::Sphere::at_rest(Vector::zeros(), 1e-3, 0),
+                1e-5,
+            );
+            let wall = |k, f: f64| crate::contacts::ContactRecord {
+                particle: 0,
+                partner: crate::contacts::Partner::Wall(k),
+                point: Vector::zeros(),
+                normal: Vector::z(),
+                overlap: 1e-7,
+                force: Vector::new(0.0, 0.0, f),
+            };
+            let contacts = vec![wall(0, push), wall(1, -hold)];
+            Self {
+                store,
+                contacts,
+                time: 0.0,
+            }
+        }
+    }
+
+    impl ContactSource for Pushed {
+        fn for_each_contact(&self, f: &mut dyn FnMut(&crate::contacts::ContactRecord)) {
+            self.contacts.for_each_contact(f);
+        }
+    }
+
+    impl Crushable for Pushed {
+        fn particle_store(&self) -> &ParticleStore {
+            &self.store
+        }
+        fn sim_time(&self) -> f64 {
+            self.time
+        }
+        fn gravity(&self) -> Vector {
+            Vector::zeros()
+        }
+        fn apply_breakages(&mut self, _: &[Breakage]) -> Vec<Vec<u64>> {
+            unreachable!("an unbreakable grain never breaks")
+        }
+    }
+
+    /// Step (s), interval (s) and min_interval (s) of the pass tests: powers of two, so
+    /// that every time they add up to is exact.
+    const H: f64 = 1.0 / 131_072.0;
+    const INTERVAL: f64 = 128.0 * H;
+    const MIN_INTERVAL: f64 = 32.0 * H;
+
+    /// The steps (in units of [`H`]) at which a layer with `early` runs passes over
+    /// `steps` steps on a sphere held at step k by `hold(k)` (N) against 1 N.
+    fn pass_steps(hold: impl Fn(u32) -> f64, early: Option<EarlyPass>, steps: u32) -> Vec<u32> {
+        let config = BreakageConfig {
+            interval: INTERVAL,
+            early_pass: early,
+            ..BreakageConfig::default()
+        };
+        let strength = StrengthModel::weibull(3.3, 1e30, 2e-3);
+        let mut layer = CrushingLayer::new(strength, config, 1);
+        let mut at = Vec::new();
+        for k in 1..=steps {
+            let mut solver = Pushed::new(1.0, hold(k));
+            solver.time = f64::from(k) * H;
+            if layer.step(&mut solver).is_some() {
+                at.push(k);
+            }
+        }
+        at
+    }
+
+    #[test]
+    fn early_passes_run_once_the_packing_is_static_and_never_later_than_the_interval() {
+        let early = EarlyPass {
+            unbalanced_force_ratio: 1e-3,
+            min_interval: MIN_INTERVAL,
+        };
+        let fixed = pass_steps(|_| 1.0, None, 384);
+        assert_eq!(fixed, [128, 256, 384]);
+        // Static: a pass every min_interval.
+        let statics = pass_steps(|_| 1.0, Some(early), 128);
+        assert_eq!(statics, [32, 64, 96, 128]);
+        // Unbalanced-force ratio 0.5 / 0.75, far above 1e-3: probed, never passed early,
+        // so the passes keep the interval.
+        let moving = pass_steps(|_| 0.5, Some(early), 384);
+        assert_eq!(moving, fixed);
+        // Static from step 50: the first probe after it, probes being 3.2 steps apart
+        // from step 32 (33, 36, 39, ... 49, 52), then every min_interval.
+        let settling = pass_steps(|k| if k < 50 { 0.5 } else { 1.0 }, Some(early), 120);
+        assert_eq!(settling, [52, 84, 116]);
     }
 }

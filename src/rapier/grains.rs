@@ -149,6 +149,8 @@ pub struct GrainBreak {
 /// What happened during one [`CrushableGrains::step`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepReport {
+    /// Whether a breakage pass ran.
+    pub pass: bool,
     /// The grains that broke, if a breakage pass ran and found any.
     pub broken: Vec<GrainBreak>,
 }
@@ -502,8 +504,11 @@ impl CrushableGrains {
             state: &mut self.state,
             world,
         });
-        if broke == 0 {
-            return StepReport::default();
+        if !matches!(broke, Some(1..)) {
+            return StepReport {
+                pass: broke.is_some(),
+                broken: Vec::new(),
+            };
         }
         self.state.dt_dirty = true;
         let replaced = std::mem::take(&mut self.state.replaced);
@@ -516,7 +521,7 @@ impl CrushableGrains {
                 event: event.clone(),
             })
             .collect();
-        StepReport { broken }
+        StepReport { pass: true, broken }
     }
 }
 
@@ -990,6 +995,10 @@ impl Crushable for InWorld<'_> {
 
     fn sim_time(&self) -> f64 {
         self.state.time
+    }
+
+    fn gravity(&self) -> Vector {
+        to_na(self.world.gravity)
     }
 
     fn apply_breakages(&mut self, breakages: &[Breakage]) -> Vec<Vec<u64>> {

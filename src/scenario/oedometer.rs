@@ -3,7 +3,7 @@
 
 use super::common::{positive, Common};
 use super::error::ScenarioError;
-use crate::breakage::{BreakageConfig, Criterion, Mechanism};
+use crate::breakage::{BreakageConfig, Criterion, EarlyPass, Mechanism};
 use crate::material::Material;
 use crate::strength::StrengthModel;
 use crate::stress::Lever;
@@ -68,6 +68,11 @@ pub struct BreakageSpec {
     /// Simulated time between breakage passes (s); the paper's 0.003 s by default.
     #[serde(default = "default_interval")]
     pub interval: f64,
+    /// Run a pass before `interval` is over once the packing is static
+    /// ([`EarlyPass`]): `{"unbalanced_force_ratio": R, "min_interval": T}`. Absent or
+    /// null (default): every pass after exactly `interval`, as the paper does.
+    #[serde(default)]
+    pub early_pass: Option<EarlyPass>,
     /// Time over which the force between sibling fragments ramps up (s); 0 releases
     /// the overlap at once, as in the paper.
     #[serde(default)]
@@ -94,6 +99,26 @@ fn default_fragments() -> u32 {
 }
 fn default_interval() -> f64 {
     0.003
+}
+
+/// `breakage.early_pass` must have a positive ratio and a positive `min_interval`
+/// shorter than `interval`, or passes could never run early.
+fn check_early_pass(early: EarlyPass, interval: f64) -> Result<(), ScenarioError> {
+    positive(
+        "breakage.early_pass.unbalanced_force_ratio",
+        early.unbalanced_force_ratio,
+    )?;
+    positive("breakage.early_pass.min_interval", early.min_interval)?;
+    if early.min_interval >= interval {
+        return Err(ScenarioError::invalid(
+            "breakage.early_pass.min_interval",
+            format!(
+                "must be shorter than breakage.interval ({interval} s), got {} s",
+                early.min_interval
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// `loading`: stress-controlled compression in increments.
@@ -287,6 +312,9 @@ impl OedometerSpec {
             )
         })?;
         positive("breakage.interval", b.interval)?;
+        if let Some(early) = b.early_pass {
+            check_early_pass(early, b.interval)?;
+        }
         if !(b.release_time.is_finite() && b.release_time >= 0.0) {
             return Err(ScenarioError::invalid(
                 "breakage.release_time",
@@ -342,6 +370,7 @@ impl OedometerSpec {
                 criterion: b.criterion,
                 mechanism,
                 interval: b.interval,
+                early_pass: b.early_pass,
                 release_overlap: b.release_overlap,
                 lever: b.lever,
             },

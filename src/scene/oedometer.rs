@@ -46,8 +46,9 @@ pub struct Stage {
     pub time_step: f64,
     /// Whether the level settled (stress held, no breakage in the last pass).
     pub converged: bool,
-    /// Breakage passes the level took (each `breakage.interval` of simulated time); 0 in
-    /// the summaries of the first builds, which did not record it.
+    /// Breakage passes the level took (each `breakage.interval` of simulated time, or
+    /// less with `breakage.early_pass`); 0 in the summaries of the first builds, which
+    /// did not record it.
     #[serde(default)]
     pub passes: u32,
     /// The deepest particle–wall overlap δ/r seen at any step of the level: a check that
@@ -319,6 +320,11 @@ impl OedometerRun {
     /// The solver, in its state after the last recorded level.
     pub fn solver(&self) -> &DemSolver {
         &self.dem
+    }
+
+    /// The crushing layer: strengths, generations and the breakage log so far.
+    pub fn layer(&self) -> &CrushingLayer {
+        &self.layer
     }
 
     /// Loads up to `max_levels` further levels (all remaining ones if `None`), writing
@@ -604,7 +610,13 @@ fn hold_level(
             }
             continue;
         }
-        let broke = layer.step(dem);
+        let Some(broke) = layer.step(dem) else {
+            // An early pass waiting for the packing to come to rest.
+            if out_of_budget {
+                break false;
+            }
+            continue;
+        };
         passes += 1;
         let stress = dem.walls()[platen].force.z / area;
         broke_since_report += broke;

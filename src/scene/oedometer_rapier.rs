@@ -167,8 +167,8 @@ pub fn run_oedometer_rapier(
 }
 
 /// The `dem` oedometer's level protocol on a rapier cell: servo to `target`, and at
-/// every breakage interval test whether nothing broke, the stress is within tolerance
-/// and the platen is at rest.
+/// every breakage pass the layer runs test whether nothing broke, the stress is within
+/// tolerance and the platen is at rest.
 fn hold_level(
     cell: &mut Cell,
     servo: &mut PlatenServo,
@@ -177,16 +177,13 @@ fn hold_level(
     setup: &OedometerSetup,
     tolerance: f64,
 ) -> Result<Held, SceneError> {
-    let interval = setup.breakage.interval;
     let (mut passes, mut deepest, mut reductions) = (0, 0.0_f64, 0);
-    let mut broke = 0;
-    let mut next_pass = cell.grains.time() + interval;
     loop {
         let g = &mut cell.grains;
         let stress = g.walls()[PLATEN].force.z / area;
         let speed = servo.next_speed(cell.world.integration_parameters.dt, stress, target);
         g.walls_mut()[PLATEN].velocity.z = -speed;
-        broke += g.step(&mut cell.world, &(), &()).broken.len();
+        let report = g.step(&mut cell.world, &(), &());
         cell.steps += 1;
         let radius = &g.particles().radius;
         for c in g.contacts() {
@@ -206,16 +203,15 @@ fn hold_level(
                 .check_finite(g.time())
                 .map_err(SceneError::Unstable)?;
         }
-        if g.time() < next_pass {
+        if !report.pass {
             continue;
         }
-        next_pass += interval;
+        let broke = report.broken.len();
         passes += 1;
         let stress = g.walls()[PLATEN].force.z / area;
         let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
         let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
         let halted = broke > 0 && past_size_ratio(g.particles(), setup.loading.halt_size_ratio);
-        broke = 0;
         if settled || halted || passes >= setup.loading.max_passes {
             return Ok(Held {
                 converged: settled,

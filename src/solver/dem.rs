@@ -1188,6 +1188,10 @@ impl crate::breakage::Crushable for DemSolver {
         self.time
     }
 
+    fn gravity(&self) -> Vector {
+        self.config.gravity
+    }
+
     fn apply_breakages(&mut self, breakages: &[crate::breakage::Breakage]) -> Vec<Vec<u64>> {
         self.dirty = true;
         let first_new = self.particles.len() - breakages.len();

@@ -24,7 +24,8 @@ use rand::{Rng, SeedableRng};
 use rapier_crush::neighbor::hgrid;
 use rapier_crush::packing::{insert_random, CylinderRegion};
 use rapier_crush::{
-    Damping, DemConfig, DemSolver, Material, Sphere, TimeStep, Vector, Wall, WallShape,
+    equilibrium::unbalanced_force_ratio, Damping, DemConfig, DemSolver, Material, Sphere, TimeStep,
+    Vector, Wall, WallShape,
 };
 use serde::Serialize;
 use std::path::PathBuf;
@@ -469,8 +470,8 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
 
 /// What the crushing layer costs when nothing breaks: 20,000 steps of the loaded sample
 /// without a layer, then with a layer whose pass falls due every 0.003 s (the paper's
-/// interval), and the time of one pass on its own. Without a layer no stress is ever
-/// computed.
+/// interval), and the time of one pass on its own and of one early-pass probe (the
+/// unbalanced-force ratio). Without a layer no stress is ever computed.
 fn pass_cost(loaded: &DemSolver) -> Result<()> {
     use rapier_crush::breakage::{BreakageConfig, CrushingLayer};
     use rapier_crush::strength::StrengthModel;
@@ -505,11 +506,21 @@ fn pass_cost(loaded: &DemSolver) -> Result<()> {
         assert!(found.is_empty());
     }
     let t_pass = start.elapsed().as_secs_f64() / repeats as f64;
+    let start = Instant::now();
+    let mut ratio = 0.0;
+    for _ in 0..repeats {
+        ratio += unbalanced_force_ratio(dem.particles(), &dem, Vector::zeros());
+    }
+    let t_probe = start.elapsed().as_secs_f64() / repeats as f64;
+    let t_step = t_plain / steps as f64;
     println!(
-        "\nbreakage-pass cost, {} grains: {steps} steps {t_plain:.3} s without a layer, {t_layer:.3} s with one ({passes} passes at 0.003 s); one pass {:.1} µs = {:.2} steps",
+        "\nbreakage-pass cost, {} grains: {steps} steps {t_plain:.3} s without a layer, {t_layer:.3} s with one ({passes} passes at 0.003 s); one pass {:.1} µs = {:.2} steps; one early-pass probe {:.1} µs = {:.2} steps (unbalanced-force ratio {:.1e})",
         dem.particles().len(),
         t_pass * 1e6,
-        t_pass / (t_plain / steps as f64)
+        t_pass / t_step,
+        t_probe * 1e6,
+        t_probe / t_step,
+        ratio / repeats as f64
     );
     Ok(())
 }
