@@ -622,6 +622,11 @@ fn an_early_pass_run_resumes_bit_for_bit_and_passes_between_min_interval_and_int
     let mut uninterrupted = prepare(&s, &setup);
     let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
     assert!(reference.complete);
+    // Each level records how static it was when it was recorded.
+    for st in &reference.stages {
+        let r = st.unbalanced_force_ratio.expect("recorded");
+        assert!(r.is_finite() && r >= 0.0, "{r}");
+    }
     let mut first = prepare(&s, &setup);
     first.run(&split, Some(2), false).unwrap();
     drop(first);

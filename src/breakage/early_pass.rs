@@ -3,12 +3,13 @@
 //! The paper updates breakage "after a number of computational cycles equivalent to
 //! 0.003 s", a period "deemed sufficient to allow the artificially induced energy to
 //! dissipate; increasing it has no effect on overall breakage" (its section on the
-//! breakage mechanism). The period stands for relaxation. Measured in
-//! `silica_sand.json` at 11 MPa (`docs/results.md`, session 30), the unbalanced-force
-//! ratio after a pass that broke grains falls from 0.003–0.09 to below 1e-4 within
-//! 0.0005–0.001 s, so most of each 0.003 s is spent cycling a static packing. An early
-//! pass runs as soon as the packing is static again, and the fixed interval stays the
-//! latest a pass can wait.
+//! breakage mechanism). The period stands for relaxation. Measured at the paper's step
+//! (`silica_sand.json` at the mid-overlap lever, seed 11, 11 MPa; `docs/results.md`,
+//! session 30), the unbalanced-force ratio after each of the 22 passes that broke
+//! grains rose to 0.008–2.4 and was back at or below 1e-5 after 0.0004–0.0020 s
+//! (median 0.0010 s), so most of each 0.003 s is spent cycling a static packing. An
+//! early pass runs as soon as the packing is static again, and the fixed interval stays
+//! the latest a pass can wait.
 
 use serde::{Deserialize, Serialize};
 

@@ -11,6 +11,7 @@ use crate::analysis::{
 };
 use crate::breakage::CrushingLayer;
 use crate::contacts::ContactSource;
+use crate::equilibrium::unbalanced_force_ratio;
 use crate::io::Table;
 use crate::particles::ParticleStore;
 use crate::scenario::OedometerSetup;
@@ -76,6 +77,11 @@ pub struct Stage {
     pub size_ratio: f64,
     /// Wall-clock time since the start of loading (s).
     pub wall_time: f64,
+    /// The unbalanced-force ratio when the level was recorded
+    /// ([`crate::equilibrium::unbalanced_force_ratio`]): how static the packing was.
+    /// `None` in the summaries of builds before it was recorded.
+    #[serde(default)]
+    pub unbalanced_force_ratio: Option<f64>,
     /// Fractal dimension of the grading (eq. 9), once it can be fitted.
     pub fractal: Option<FractalFit>,
     /// Fraction of particle contacts between same-sized particles (Fig. 21).
@@ -135,7 +141,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 /// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
 const CHECKPOINT_VERSION: u32 = 3;
 
-pub(super) const COMPRESSION_COLUMNS: [&str; 15] = [
+pub(super) const COMPRESSION_COLUMNS: [&str; 16] = [
     "vertical_stress",
     "voids_ratio",
     "particles",
@@ -151,6 +157,7 @@ pub(super) const COMPRESSION_COLUMNS: [&str; 15] = [
     "deepest_wall_overlap",
     "wall_time",
     "size_ratio",
+    "unbalanced_force_ratio",
 ];
 
 /// An oedometer run between levels: the complete state of the solver, the crushing
@@ -484,6 +491,7 @@ pub(super) fn write_rows(
         stage.deepest_wall_overlap,
         stage.wall_time,
         stage.size_ratio,
+        stage.unbalanced_force_ratio.unwrap_or(f64::NAN),
     ])?;
     for (size, pass) in sieves.iter().zip(passing) {
         psd.row(&[stage.vertical_stress, *size, *pass])?;
@@ -727,6 +735,12 @@ pub(super) fn stage_of(
         buried_in_walls: held.buried_in_walls,
         size_ratio: size_ratio(&p.radius),
         wall_time,
+        // The cell has no gravity in either variant.
+        unbalanced_force_ratio: Some(unbalanced_force_ratio(
+            p,
+            cell.contacts,
+            crate::math::Vector::zeros(),
+        )),
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,
         ranks: stats.ranks,
