@@ -18,7 +18,7 @@
 //! The crushing layer itself ([`CrushingLayer`](crate::CrushingLayer)) is the one the
 //! project's own solver uses: it sees the grains through [`Crushable`](crate::Crushable).
 
-mod convert;
+pub(crate) mod convert;
 mod grains;
 mod hooks;
 mod index;

@@ -612,14 +612,8 @@ fn hold_level(
         // The budget is checked after a due pass has run, never instead of it, so that
         // a level loaded in several `advance` calls follows the uninterrupted one.
         let out_of_budget = dem.steps() - first_step >= budget;
-        if !layer.is_due(dem.time()) {
-            if out_of_budget {
-                break false;
-            }
-            continue;
-        }
+        // No pass ran: none was due, or an early pass waits for the packing to rest.
         let Some(broke) = layer.step(dem) else {
-            // An early pass waiting for the packing to come to rest.
             if out_of_budget {
                 break false;
             }
@@ -705,6 +699,8 @@ pub(super) struct CellState<'a> {
     pub(super) steps: u64,
     pub(super) time_step: f64,
     pub(super) breakages: usize,
+    /// Gravity on the particles (m/s²), which a static packing's contacts balance.
+    pub(super) gravity: crate::math::Vector,
 }
 
 /// The record of a level from the state of its cell.
@@ -735,12 +731,7 @@ pub(super) fn stage_of(
         buried_in_walls: held.buried_in_walls,
         size_ratio: size_ratio(&p.radius),
         wall_time,
-        // The cell has no gravity in either variant.
-        unbalanced_force_ratio: Some(unbalanced_force_ratio(
-            p,
-            cell.contacts,
-            crate::math::Vector::zeros(),
-        )),
+        unbalanced_force_ratio: Some(unbalanced_force_ratio(p, cell.contacts, cell.gravity)),
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,
         ranks: stats.ranks,
@@ -767,6 +758,7 @@ fn record_stage(
         steps: dem.steps(),
         time_step: dem.dt(),
         breakages: layer.events().len(),
+        gravity: dem.config().gravity,
     };
     stage_of(&cell, (area, solid), target, held, wall_time)
 }

@@ -136,6 +136,7 @@ pub fn run_oedometer_rapier(
             steps: cell.steps,
             time_step: cell.world.integration_parameters.dt,
             breakages: g.layer().map_or(0, |l| l.events().len()),
+            gravity: crate::rapier::convert::to_na(cell.world.gravity),
         };
         let stage = stage_of(&state, (area, solid), target, held, wall);
         let q = g.particles();
