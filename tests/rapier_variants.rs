@@ -8,7 +8,11 @@ use rapier3d_f64::prelude::*;
 use rapier_crush::contact_law::hertz::HertzImpact;
 use rapier_crush::material::{effective_mass, effective_radius, EffectiveModuli};
 use rapier_crush::rapier::{ContactMode, CrushableGrains, GrainsConfig};
-use rapier_crush::{BreakageConfig, Material, Sphere, StrengthModel, Vector, WallMaterial};
+use rapier_crush::solver::timestep::rayleigh_time;
+use rapier_crush::{
+    BreakageConfig, Damping, DemConfig, DemSolver, Material, Sphere, StrengthModel, Vector, Wall,
+    WallMaterial, WallShape,
+};
 
 fn glass() -> Material {
     Material::from_young(4.8e10, 0.20, 2800.0)
@@ -209,6 +213,127 @@ fn rapier_native_departs_from_hertz_and_stays_bounded() {
         "overlap {:e} reached the radius",
         got.max_overlap
     );
+}
+
+/// How a grain scaled s-fold by density scaling falls, and how hard it presses on the
+/// floor it rests on, after `steps`: fall acceleration over the second half of the
+/// steps (m/s²), floor force (N), s.
+fn weigh_scaled_grains(mode: Option<ContactMode>, alpha: f64, steps: usize) -> (f64, f64, f64) {
+    let (quartz, r, g) = (Material::new(28e9, 0.25, 2650.0), 1e-3, 9.81);
+    // Three times the grain's own step (0.2 T_R), so s = 9.
+    let target = 3.0 * 0.2 * rayleigh_time(r, &quartz, 1.0);
+    let resting = Sphere::at_rest(Vector::new(0.0, 0.0, r), r, 0);
+    let falling = Sphere::at_rest(Vector::new(10.0 * r, 0.0, 10.0 * r), r, 0);
+    let damping = Damping::Local { alpha };
+    let Some(mode) = mode else {
+        let config = DemConfig::default()
+            .with_friction(0.0)
+            .with_damping(damping)
+            .with_gravity(Vector::new(0.0, 0.0, -g))
+            .with_density_scaling(target);
+        let mut dem = DemSolver::new(vec![quartz], config);
+        dem.add_wall(Wall::new(WallShape::Plane {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        }));
+        dem.add_particle(resting);
+        dem.add_particle(falling);
+        // The solver sorts its particles in space; the falling grain is the one of id 1.
+        let falling_grain = |dem: &DemSolver| {
+            let ids = &dem.particles().id;
+            ids.iter()
+                .position(|&id| id == 1)
+                .expect("the falling grain")
+        };
+        let mut half = (0.0, 0.0);
+        for n in 1..=steps {
+            dem.step();
+            if n == steps / 2 {
+                half = (dem.particles().velocity[falling_grain(&dem)].z, dem.time());
+            }
+        }
+        let (p, k) = (dem.particles(), falling_grain(&dem));
+        let fall = -(p.velocity[k].z - half.0) / (dem.time() - half.1);
+        return (fall, dem.walls()[0].force.z.abs(), p.mass_scale[k]);
+    };
+    let mut world = PhysicsWorld::new();
+    world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -g);
+    let floor = world.insert_body(RigidBodyBuilder::fixed());
+    world.insert_collider(
+        ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(rapier3d_f64::math::Vector::Z)),
+        Some(floor),
+    );
+    let mut grains = CrushableGrains::new(
+        vec![quartz],
+        GrainsConfig::default()
+            .with_mode(mode)
+            .with_friction(0.0)
+            .with_damping(damping)
+            .with_density_scaling(target),
+        None,
+        1,
+    );
+    grains.insert_grain(&mut world, resting);
+    grains.insert_grain(&mut world, falling);
+    let mut half = (0.0, 0.0);
+    for n in 1..=steps {
+        grains.step(&mut world, &(), &());
+        if n == steps / 2 {
+            half = (grains.particles().velocity[1].z, grains.time());
+        }
+    }
+    let p = grains.particles();
+    let fall = -(p.velocity[1].z - half.0) / (grains.time() - half.1);
+    let press = grains.contacts().iter().map(|c| c.force.z.abs()).sum();
+    (fall, press, p.mass_scale[1])
+}
+
+/// Density scaling raises a grain's inertia, not its weight, in `dem` and through
+/// rapier's Hertz and native contacts alike: a grain scaled s-fold falls at g / s
+/// (undamped) and, at rest on a floor under local damping, presses on it with its true
+/// weight m g. Rapier weighs a body's mass, so without the grains' gravity scale of
+/// 1 / s it would fall at g and press with s m g.
+#[test]
+fn density_scaling_keeps_the_true_weight_in_every_variant() {
+    let g = 9.81;
+    let m = 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9;
+    for mode in [None, Some(ContactMode::Hertz), Some(ContactMode::Native)] {
+        let (fall, _, s) = weigh_scaled_grains(mode, 0.0, 200);
+        assert!(rel(s, 9.0) < 1e-9, "{mode:?}: mass scale {s}");
+        assert!(
+            rel(fall, g / s) < 1e-9,
+            "{mode:?}: the scaled grain falls at {fall} m/s², not g/s = {}",
+            g / s
+        );
+        let (_, press, _) = weigh_scaled_grains(mode, 0.7, 3000);
+        eprintln!(
+            "{mode:?}: s = {s}, falls at {fall:.6} m/s², presses {press:.6e} N (m g = {:.6e} N)",
+            m * g
+        );
+        assert!(
+            rel(press, m * g) < 1e-6,
+            "{mode:?}: the resting grain presses {press} N, its weight is {} N",
+            m * g
+        );
+    }
+}
+
+/// PFC local damping acts on the whole unbalanced force, weight included, so a grain in
+/// free flight falls at (1 − α) g, in `dem` and through rapier's Hertz contacts (rapier
+/// adds the weight itself; the layer damps it with the contact force). Damping the
+/// contact force alone held a grain resting on a floor anywhere its contact force lay
+/// within α of its weight: 6.6 % above it after 3000 steps.
+#[test]
+fn local_damping_damps_the_weight_in_dem_and_rapier_hertz() {
+    let (g, alpha) = (9.81, 0.7);
+    for mode in [None, Some(ContactMode::Hertz)] {
+        let (fall, _, s) = weigh_scaled_grains(mode, alpha, 200);
+        let expected = (1.0 - alpha) * g / s;
+        assert!(
+            rel(fall, expected) < 1e-9,
+            "{mode:?}: a damped grain falls at {fall} m/s², not (1 − α) g / s = {expected}"
+        );
+    }
 }
 
 /// A heavy rigid block dropped at 0.5 m/s onto three crushable grains on a rigid floor:

@@ -1,6 +1,7 @@
 //! Energy dissipation: none, viscous contact damping calibrated to a coefficient of
 //! restitution, or PFC-style local (non-viscous) damping of each particle's unbalanced force.
 
+use crate::math::Vector;
 use serde::{Deserialize, Serialize};
 
 /// How energy is dissipated. Serialised as `{ "model": "none" }`,
@@ -25,6 +26,26 @@ pub enum Damping {
         /// Damping coefficient α, in [0, 1).
         alpha: f64,
     },
+}
+
+/// PFC local damping of one particle's unbalanced force or moment `f` (Itasca 2005):
+/// each component loses α |f_k| against the velocity component v_k, and nothing where
+/// v_k = 0, so that a particle at rest is neither pushed on nor held back.
+#[inline]
+pub(crate) fn local_damping(f: Vector, v: &Vector, alpha: f64) -> Vector {
+    Vector::from_fn(|k, _| f[k] - alpha * f[k].abs() * sign(v[k]))
+}
+
+/// The sign of `x`, 0 at 0 (unlike `f64::signum`, which gives 1 at +0).
+#[inline]
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 impl Damping {

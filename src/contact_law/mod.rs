@@ -7,5 +7,6 @@ pub mod hertz;
 mod law;
 pub mod mindlin;
 
+pub(crate) use damping::local_damping;
 pub use damping::{calibrated_beta, tsuji_beta, Damping};
 pub use law::{ContactForce, ContactLaw, ContactPair};

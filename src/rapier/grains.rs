@@ -5,7 +5,7 @@ use super::convert::{to_na, to_rapier};
 use super::hooks::GrainContactFilter;
 use super::index::GrainIndex;
 use crate::breakage::{Breakage, BreakageConfig, BreakageEvent, Crushable, CrushingLayer};
-use crate::contact_law::{ContactLaw, ContactPair, Damping};
+use crate::contact_law::{local_damping, ContactLaw, ContactPair, Damping};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
@@ -48,10 +48,11 @@ pub struct GrainsConfig {
     /// The world's `dt` is set from it whenever the grains change. Default: 0.2 T_R.
     pub time_step: TimeStep,
     /// Inertial-mass multiplier for every grain (density scaling, ≥ 1). Default 1.
+    /// The weight stays the true m g: each grain body's gravity scale is 1 / multiplier.
     pub mass_scale: f64,
     /// Density scaling to this target step (s), per grain as in `DemConfig`
-    /// (overrides `mass_scale`). In rapier the scaled mass is also the weight, so this
-    /// is exact only without gravity (the oedometer). Default: off.
+    /// (overrides `mass_scale`); as there, only the inertia is scaled, not the weight.
+    /// Default: off.
     pub density_scaling: Option<f64>,
     /// The material of every non-grain collider the grains touch. Default: rigid.
     pub wall_material: WallMaterial,
@@ -77,16 +78,15 @@ impl Default for GrainsConfig {
 }
 
 impl GrainsConfig {
-    /// The grain settings a `DemConfig` describes: friction, damping and time-step rule,
-    /// in `mode`. Density scaling is not carried over: in rapier a scaled mass is also a
-    /// scaled weight, so a scene sets [`Self::density_scaling`] itself where there is no
-    /// gravity.
+    /// The grain settings a `DemConfig` describes: friction, damping, time-step rule and
+    /// density scaling, in `mode`.
     pub fn from_dem(config: &crate::solver::DemConfig, mode: ContactMode) -> Self {
         Self {
             mode,
             friction: config.particle_friction,
             damping: config.damping,
             time_step: config.time_step,
+            density_scaling: config.density_scaling,
             ..Self::default()
         }
     }
@@ -124,6 +124,12 @@ impl GrainsConfig {
     /// Sets the time-step rule.
     pub fn with_time_step(mut self, time_step: TimeStep) -> Self {
         self.time_step = time_step;
+        self
+    }
+
+    /// Sets density scaling to the target step `target_dt` (s).
+    pub fn with_density_scaling(mut self, target_dt: f64) -> Self {
+        self.density_scaling = Some(target_dt);
         self
     }
 }
@@ -559,7 +565,10 @@ impl GrainState {
             .linvel(to_rapier(&p.velocity[i]))
             .angvel(to_rapier(&p.angular_velocity[i]))
             .can_sleep(false)
-            .ccd_enabled(false);
+            .ccd_enabled(false)
+            // Rapier weighs a body's (here scaled) mass; density scaling, as in `dem`,
+            // scales the inertia only, so the weight is brought back to the true m g.
+            .gravity_scale(1.0 / scale);
         let mut collider = ColliderBuilder::ball(p.radius[i])
             .density(material.density * scale)
             .friction(self.friction)
@@ -849,6 +858,7 @@ impl GrainState {
                 }
             }
         }
+        let gravity = to_na(world.gravity);
         for (i, &h) in self.bodies.iter().enumerate() {
             let Some(rb) = world.bodies.get_mut(h) else {
                 continue;
@@ -856,8 +866,13 @@ impl GrainState {
             let v = &self.store.velocity[i];
             let w = &self.store.angular_velocity[i];
             let (f, t) = if alpha > 0.0 {
+                // PFC damps the whole unbalanced force, weight included, as `dem` does.
+                // Rapier adds the weight itself, so it is damped here and taken out again;
+                // damping the contact force alone would hold a grain resting on a floor
+                // anywhere its contact force is within α of its weight.
+                let weight = gravity * (rb.mass() * rb.gravity_scale());
                 (
-                    local_damping(force[i], v, alpha),
+                    local_damping(force[i] + weight, v, alpha) - weight,
                     local_damping(torque[i], w, alpha),
                 )
             } else {
@@ -968,11 +983,6 @@ fn collider_pose(world: &PhysicsWorld, co: &Collider) -> Pose {
         Some(rb) => *rb.position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
         None => *co.position(),
     }
-}
-
-/// PFC local damping of one load: each component reduced by α|F| against the velocity.
-fn local_damping(f: Vector, v: &Vector, alpha: f64) -> Vector {
-    Vector::from_fn(|k, _| f[k] - alpha * f[k].abs() * v[k].signum())
 }
 
 /// The grains together with the world their fragments go into: what the crushing

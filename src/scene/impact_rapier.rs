@@ -10,6 +10,7 @@ use super::impact::{
 };
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::math::{Matrix, Vector};
+use crate::rapier::convert::to_rapier;
 use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
 use crate::scenario::ImpactSetup;
 use crate::solver::DemConfig;
@@ -44,10 +45,6 @@ impl ContactSource for ScenarioWalls<'_> {
             f(&ContactRecord { partner, ..*c });
         }
     }
-}
-
-fn to_rapier(v: &Vector) -> rapier3d_f64::math::Vector {
-    rapier3d_f64::math::Vector::new(v.x, v.y, v.z)
 }
 
 /// Runs an impact setup through a rapier variant. Only plane walls are available (a

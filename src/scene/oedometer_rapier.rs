@@ -60,9 +60,7 @@ pub fn run_oedometer_rapier(
         world: PhysicsWorld::new(),
         grains: CrushableGrains::new(
             setup.materials.clone(),
-            // No gravity in the cell, so density scaling is exact here.
             GrainsConfig {
-                density_scaling: config.density_scaling,
                 release_time: setup.release_time,
                 ..GrainsConfig::from_dem(&config, ContactMode::Hertz)
             },
@@ -72,7 +70,7 @@ pub fn run_oedometer_rapier(
         ),
         steps: 0,
     };
-    cell.world.gravity = rapier3d_f64::math::Vector::ZERO;
+    cell.world.gravity = crate::rapier::convert::to_rapier(&config.gravity);
     for wall in dem.walls() {
         cell.grains
             .add_wall(*wall)

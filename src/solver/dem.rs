@@ -9,7 +9,7 @@ use super::config::DemConfig;
 use super::timestep::{
     contact_omega2, density_scale_for, limit_of_omega2, rayleigh_time, TimeStep,
 };
-use crate::contact_law::{hertz, ContactLaw, ContactPair};
+use crate::contact_law::{hertz, local_damping, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
@@ -1160,23 +1160,6 @@ fn morton_order(p: &ParticleStore) -> Vec<usize> {
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_unstable_by_key(|&i| (key[i], i));
     order
-}
-
-/// PFC local damping: each component of `f` loses α|f| in the direction of `v`.
-#[inline]
-fn local_damping(f: Vector, v: &Vector, alpha: f64) -> Vector {
-    Vector::from_fn(|k, _| f[k] - alpha * f[k].abs() * sign(v[k]))
-}
-
-#[inline]
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
 }
 
 impl crate::breakage::Crushable for DemSolver {
