@@ -23,6 +23,7 @@ use clap::Args;
 use rand::{Rng, SeedableRng};
 use rapier_crush::neighbor::hgrid;
 use rapier_crush::packing::{insert_random, CylinderRegion};
+use rapier_crush::scenario::NeighborSpec;
 use rapier_crush::{
     equilibrium::unbalanced_force_ratio, Damping, DemConfig, DemSolver, Material, Sphere, TimeStep,
     Vector, Wall, WallShape,
@@ -49,6 +50,11 @@ pub struct BenchArgs {
     /// An oedometer run directory whose checkpoint the `checkpoint` case resumes.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// The `checkpoint` case with these neighbour settings instead of the run's own, as
+    /// a scenario's `neighbor` block, e.g. '{"skin_floor": 0.25, "skin_cap": 1}': two
+    /// settings timed on one saved state.
+    #[arg(long)]
+    pub neighbor: Option<String>,
     /// Write the figures as JSON here as well.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -150,8 +156,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             grid_searches(dir, &thread_counts)?;
         }
         if wants("checkpoint") {
+            let neighbor = args.neighbor.as_deref().map(crate::parse_neighbor);
+            let neighbor = neighbor.transpose().context("--neighbor")?;
             for &t in &thread_counts {
-                let f = in_threads(Some(t), || checkpoint_window(dir, args.steps, t))?;
+                let window = || checkpoint_window(dir, neighbor.as_ref(), args.steps, t);
+                let f = in_threads(Some(t), window)?;
                 print_figure(&f);
                 figures.push(f);
             }
@@ -685,11 +694,19 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
     )
 }
 
-/// `checkpoint`: the run in `dir` resumed and loaded on for `steps` steps (from the
-/// same saved state for every thread count).
-fn checkpoint_window(dir: &std::path::Path, steps: u64, threads: usize) -> Result<Figure> {
+/// `checkpoint`: the run in `dir` resumed, with `neighbor`'s settings if given, and
+/// loaded on for `steps` steps (from the same saved state for every thread count).
+fn checkpoint_window(
+    dir: &std::path::Path,
+    neighbor: Option<&NeighborSpec>,
+    steps: u64,
+    threads: usize,
+) -> Result<Figure> {
     let mut run = rapier_crush::scene::OedometerRun::resume(dir)
         .with_context(|| format!("resuming {}", dir.display()))?;
+    if let Some(spec) = neighbor {
+        run.set_config(spec.apply(*run.solver().config()));
+    }
     let start_counts = (run.solver().steps(), run.solver().neighbor_stats().1);
     let start = Instant::now();
     let (_, passes) = run.advance(steps)?;

@@ -216,13 +216,19 @@ fn override_max_stress(s: &mut Scenario, mpa: f64) -> Result<()> {
 /// Name of the record, in a run directory, of the neighbour settings changed on resuming.
 pub const NEIGHBOR_CHANGES_FILE: &str = "neighbor_changes.json";
 
+/// A scenario's `neighbor` block given on the command line, checked.
+pub fn parse_neighbor(json: &str) -> Result<NeighborSpec> {
+    let spec: NeighborSpec =
+        serde_json::from_str(json).context("not a scenario's `neighbor` block")?;
+    spec.validate()?;
+    Ok(spec)
+}
+
 /// Gives a resumed run the neighbour settings of the `neighbor` block `json` for the
 /// levels still to load, and appends them, with the number of levels already recorded,
 /// to the run directory's record, since its `scenario.json` still holds the old ones.
 fn change_neighbor(run: &mut OedometerRun, json: &str, dir: &std::path::Path) -> Result<()> {
-    let spec: NeighborSpec =
-        serde_json::from_str(json).context("not a scenario's `neighbor` block")?;
-    spec.validate()?;
+    let spec = parse_neighbor(json)?;
     run.set_config(spec.apply(*run.solver().config()));
     let path = dir.join(NEIGHBOR_CHANGES_FILE);
     let mut changes: Vec<serde_json::Value> = match std::fs::read_to_string(&path) {
