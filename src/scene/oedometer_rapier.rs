@@ -17,6 +17,7 @@ use super::preparation::{platen_height, prepare_oedometer};
 use crate::analysis::{analyse_compression, percent_passing, voids_ratio};
 use crate::contacts::Partner;
 use crate::io::Table;
+use crate::rapier::convert::to_rapier;
 use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
 use crate::scenario::OedometerSetup;
 use crate::solver::DemConfig;
@@ -70,7 +71,7 @@ pub fn run_oedometer_rapier(
         ),
         steps: 0,
     };
-    cell.world.gravity = crate::rapier::convert::to_rapier(&config.gravity);
+    cell.world.gravity = to_rapier(&config.gravity);
     for wall in dem.walls() {
         cell.grains
             .add_wall(*wall)
@@ -134,7 +135,7 @@ pub fn run_oedometer_rapier(
             steps: cell.steps,
             time_step: cell.world.integration_parameters.dt,
             breakages: g.layer().map_or(0, |l| l.events().len()),
-            gravity: crate::rapier::convert::to_na(cell.world.gravity),
+            gravity: config.gravity,
         };
         let stage = stage_of(&state, (area, solid), target, held, wall);
         let q = g.particles();
