@@ -254,6 +254,48 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
     std::fs::remove_dir_all(&base).ok();
 }
 
+/// A run stopped inside a level, between two of its breakage passes, keeps that level's
+/// count in its checkpoint and resumes inside it: every level, the level it stopped in
+/// too, is the uninterrupted run's.
+#[test]
+fn a_run_interrupted_inside_a_level_resumes_inside_it() {
+    let (s, setup) = small_setup();
+    let (base, [whole, split]) = run_dirs("resume-mid-level", ["whole", "split"]);
+    let mut uninterrupted = prepare(&s, &setup);
+    let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
+    let passes = reference.stages[1].passes;
+    assert!(passes >= 3, "the second level must see passes ({passes})");
+
+    // One level, then part of the second, stopped after its second pass and saved, as
+    // the run's own checkpoint every ten passes is. A call of 500 steps is shorter than
+    // the breakage interval, so it stops at each pass in turn.
+    let mut first = prepare(&s, &setup);
+    first.run(&split, Some(1), false).unwrap();
+    while first.passes_in_progress().unwrap_or(0) < 2 {
+        let (steps, _) = first.advance(500).unwrap();
+        assert_eq!(steps, 500, "the level ended before its second pass");
+    }
+    first.save(&split).unwrap();
+    drop(first);
+
+    let mut resumed = OedometerRun::resume(&split).unwrap();
+    assert_eq!(resumed.summary().stages.len(), 1);
+    assert_eq!(resumed.passes_in_progress(), Some(2));
+    let continued = resumed.run(&split, None, false).unwrap().clone();
+    assert_eq!(resumed.passes_in_progress(), None);
+    assert_eq!(continued.stages[1].passes, passes);
+    assert_eq!(physics_of(continued), physics_of(reference));
+    let (a, b) = (
+        uninterrupted.solver().particles(),
+        resumed.solver().particles(),
+    );
+    assert_eq!(a.position, b.position, "positions must agree bit for bit");
+    assert_eq!(a.id, b.id);
+    let csv = |d: &std::path::Path| std::fs::read_to_string(d.join("psd.csv")).unwrap();
+    assert_eq!(csv(&whole), csv(&split));
+    std::fs::remove_dir_all(&base).ok();
+}
+
 #[test]
 fn a_level_advanced_step_by_step_follows_the_uninterrupted_one() {
     // `OedometerRun::advance` (used by `crush bench --checkpoint`) in one-step calls,
@@ -519,7 +561,7 @@ fn a_resumed_run_takes_new_neighbour_settings_and_records_them() {
     let recorded: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&changes).unwrap()).unwrap();
     let expected: serde_json::Value = serde_json::from_str(&format!(
-        r#"[{{"levels_recorded_before": 2, "neighbor": {block}}}]"#
+        r#"[{{"levels_recorded_before": 2, "passes_into_next_level": 0, "neighbor": {block}}}]"#
     ))
     .unwrap();
     assert_eq!(recorded, expected);

@@ -4,6 +4,7 @@ mod error;
 mod impact;
 #[cfg(feature = "rapier")]
 mod impact_rapier;
+mod level;
 mod oedometer;
 #[cfg(feature = "rapier")]
 mod oedometer_rapier;

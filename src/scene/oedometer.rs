@@ -3,6 +3,9 @@
 //! stress is held, then (σ, e), the grading and the contact statistics are recorded.
 
 use super::error::SceneError;
+use super::level::{
+    hold_level, LevelCell, LevelControl, LevelOutcome, LevelProgress, PASSES_PER_REPORT,
+};
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
 use crate::analysis::{
@@ -23,8 +26,6 @@ use std::time::Instant;
 
 /// Seating stress of the platen after preparation, as a fraction of the first increment.
 pub(super) const SEATING_FRACTION: f64 = 0.01;
-/// Steps between checks of finiteness and containment.
-const CHECK_INTERVAL: u64 = 2000;
 
 /// One recorded stress level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -138,8 +139,11 @@ pub(super) fn sieves_for(setup: &OedometerSetup) -> Vec<f64> {
 
 /// The checkpoint file in a run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
-/// Format version of [`CHECKPOINT_FILE`]; a checkpoint of another version is refused.
-const CHECKPOINT_VERSION: u32 = 3;
+/// Format version of [`CHECKPOINT_FILE`] as written. Version 4 may hold a level in
+/// progress; version 3, read as well, was always written between levels.
+const CHECKPOINT_VERSION: u32 = 4;
+/// The oldest format version [`OedometerRun::resume`] reads; older ones are refused.
+const OLDEST_READABLE_VERSION: u32 = 3;
 
 pub(super) const COMPRESSION_COLUMNS: [&str; 16] = [
     "vertical_stress",
@@ -160,11 +164,12 @@ pub(super) const COMPRESSION_COLUMNS: [&str; 16] = [
     "unbalanced_force_ratio",
 ];
 
-/// An oedometer run between levels: the complete state of the solver, the crushing
-/// layer (with its random stream) and the servo, and everything recorded so far. It is
-/// written to [`CHECKPOINT_FILE`] after every level, in CBOR (binary, exact for every
-/// f64 including infinities), so that [`OedometerRun::resume`] continues an interrupted
-/// run bit for bit as if it had never stopped.
+/// An oedometer run: the complete state of the solver, the crushing layer (with its
+/// random stream) and the servo, the count of a level in progress, and everything
+/// recorded so far. It is written to [`CHECKPOINT_FILE`] after every level and every
+/// ten breakage passes inside a level, in CBOR (binary, exact for every f64 including
+/// infinities), so that [`OedometerRun::resume`] continues an interrupted run bit for
+/// bit as if it had never stopped, even inside a long burst of breakage.
 #[derive(Serialize, Deserialize)]
 pub struct OedometerRun {
     version: u32,
@@ -185,6 +190,9 @@ pub struct OedometerRun {
     summary: OedometerSummary,
     /// Percent passing at each recorded level, with its vertical stress (Pa).
     gradings: Vec<(f64, Vec<f64>)>,
+    /// The level being loaded, if one was left part-way (absent in version 3).
+    #[serde(default)]
+    level: Option<LevelProgress>,
 }
 
 impl OedometerRun {
@@ -246,6 +254,7 @@ impl OedometerRun {
                 halted: false,
             },
             gradings: Vec::new(),
+            level: None,
         })
     }
 
@@ -253,16 +262,30 @@ impl OedometerRun {
     pub fn resume(dir: &Path) -> Result<Self, SceneError> {
         let path = dir.join(CHECKPOINT_FILE);
         let run: Self = crate::io::read_cbor(&path)?;
-        if run.version != CHECKPOINT_VERSION {
+        if !(OLDEST_READABLE_VERSION..=CHECKPOINT_VERSION).contains(&run.version) {
             return Err(SceneError::Checkpoint {
                 path: path.display().to_string(),
                 reason: format!(
-                    "format version {} is not the supported {CHECKPOINT_VERSION}",
+                    "format version {} is not one of the supported {OLDEST_READABLE_VERSION}–{CHECKPOINT_VERSION}",
                     run.version
                 ),
             });
         }
-        Ok(run)
+        Ok(Self {
+            version: CHECKPOINT_VERSION,
+            ..run
+        })
+    }
+
+    /// Writes the run's checkpoint into `dir` now, with the level in progress if one
+    /// was left part-way (by [`Self::advance`]); [`Self::resume`] continues from it.
+    pub fn save(&self, dir: &Path) -> Result<(), SceneError> {
+        crate::io::write_cbor(&dir.join(CHECKPOINT_FILE), self)
+    }
+
+    /// The breakage passes of the level in progress, if one was left part-way.
+    pub fn passes_in_progress(&self) -> Option<u32> {
+        self.level.as_ref().map(|l| l.passes)
     }
 
     /// Raises the run's maximum stress to `max_stress` (Pa), so that resuming a run
@@ -357,7 +380,16 @@ impl OedometerRun {
         let clock = Instant::now();
         let wall_before = self.summary.wall_time[1];
         for (level, &target) in all.iter().enumerate().take(last).skip(first) {
-            let held = self.hold(target, u64::MAX, progress)?;
+            let pause = Some(PASSES_PER_REPORT);
+            let held = loop {
+                match self.hold(target, u64::MAX, pause, progress)? {
+                    LevelOutcome::Ended(held) => break held,
+                    LevelOutcome::Paused => {
+                        self.summary.wall_time[1] = wall_before + clock.elapsed().as_secs_f64();
+                        self.save(dir)?;
+                    }
+                }
+            };
             let wall = wall_before + clock.elapsed().as_secs_f64();
             let stage = record_stage(
                 &self.dem,
@@ -391,7 +423,7 @@ impl OedometerRun {
             crate::io::write_json(&dir.join("summary.json"), &self.summary)?;
             #[cfg(feature = "plot")]
             plots::write_all(dir, &self.summary, &self.sieves, &self.gradings)?;
-            crate::io::write_cbor(&dir.join(CHECKPOINT_FILE), &*self)?;
+            self.save(dir)?;
             if held.halted {
                 if progress {
                     print_halt(self.summary.stages.last(), loading.halt_size_ratio);
@@ -403,39 +435,64 @@ impl OedometerRun {
     }
 
     /// Loads the next level for at most `steps` steps (fewer if it settles), recording
-    /// nothing and writing no file: the run is left part-way through the level. For
-    /// measuring how fast a run goes at the stage its checkpoint holds (`crush bench
-    /// --checkpoint`). Returns the number of steps taken and of breakage passes.
+    /// nothing and writing no file: the run is left part-way through the level, which a
+    /// later call, [`Self::run`] or [`Self::save`] and [`Self::resume`] take up where it
+    /// stopped. For measuring how fast a run goes at the stage its checkpoint holds
+    /// (`crush bench --checkpoint`). Returns the number of steps taken and of breakage
+    /// passes. A level that ends here is not recorded, so a further call holds the same
+    /// target again.
     pub fn advance(&mut self, steps: u64) -> Result<(u64, u32), SceneError> {
         let loading = self.setup.loading;
         let all = targets(loading.increment, loading.max_stress, loading.unload);
         let Some(&target) = all.get(self.summary.stages.len()) else {
             return Ok((0, 0));
         };
-        let first = self.dem.steps();
-        let held = self.hold(target, steps, false)?;
-        Ok((self.dem.steps() - first, held.passes))
+        let (first_step, first_pass) = (self.dem.steps(), self.passes_in_progress().unwrap_or(0));
+        let passes = match self.hold(target, steps, None, false)? {
+            LevelOutcome::Ended(held) => held.passes,
+            LevelOutcome::Paused => self.passes_in_progress().unwrap_or(0),
+        };
+        Ok((self.dem.steps() - first_step, passes - first_pass))
     }
 
     /// Holds the level `target` (Pa) under the scenario's loading settings, for at most
-    /// `budget` steps.
-    fn hold(&mut self, target: f64, budget: u64, progress: bool) -> Result<Held, SceneError> {
+    /// `budget` steps, pausing every `pause` passes, and continuing the level in
+    /// progress if there is one. A level that ends leaves none in progress.
+    fn hold(
+        &mut self,
+        target: f64,
+        budget: u64,
+        pause: Option<u32>,
+        progress: bool,
+    ) -> Result<LevelOutcome, SceneError> {
         let loading = self.setup.loading;
-        hold_level(
-            &mut self.dem,
-            &mut self.layer,
-            &mut self.servo,
-            self.platen,
-            self.area,
+        let mut level = self
+            .level
+            .take()
+            .unwrap_or_else(|| LevelProgress::start(&self.dem));
+        let outcome = hold_level(
+            LevelCell {
+                dem: &mut self.dem,
+                layer: &mut self.layer,
+                servo: &mut self.servo,
+                platen: self.platen,
+                area: self.area,
+            },
             target,
             LevelControl {
                 tolerance: loading.stress_tolerance,
                 max_passes: loading.max_passes,
                 halt_size_ratio: loading.halt_size_ratio,
                 budget,
+                pause_every: pause,
                 progress,
             },
-        )
+            &mut level,
+        )?;
+        if matches!(outcome, LevelOutcome::Paused) {
+            self.level = Some(level);
+        }
+        Ok(outcome)
     }
 
     /// Recreates the two tables with the rows of the levels recorded so far.
@@ -553,110 +610,6 @@ pub(super) struct Held {
     pub(super) halted: bool,
 }
 
-/// When a level counts as held, and how it reports.
-#[derive(Clone, Copy, Debug)]
-struct LevelControl {
-    /// Relative stress error within which the level is reached.
-    tolerance: f64,
-    /// Breakage passes after which the level is recorded anyway, as not settled.
-    max_passes: u32,
-    /// d_max/d_min past which the level is left and the run halted.
-    halt_size_ratio: Option<f64>,
-    /// Steps after which the level is left part-way (not settled).
-    budget: u64,
-    /// Print a line every [`PASSES_PER_REPORT`] passes of a long level.
-    progress: bool,
-}
-
-/// Passes between the progress lines of a level that keeps breaking grains.
-const PASSES_PER_REPORT: u32 = 10;
-
-/// Drives the platen to `target` and cycles until a breakage pass finds nothing to break
-/// while the stress is within tolerance and the platen is at rest, or until the step
-/// budget is spent (then the level is not converged).
-fn hold_level(
-    dem: &mut DemSolver,
-    layer: &mut CrushingLayer,
-    servo: &mut PlatenServo,
-    platen: usize,
-    area: f64,
-    target: f64,
-    control: LevelControl,
-) -> Result<Held, SceneError> {
-    let LevelControl {
-        tolerance,
-        max_passes,
-        halt_size_ratio,
-        budget,
-        progress,
-    } = control;
-    let mut passes = 0;
-    let mut broke_since_report = 0;
-    let mut held_since_report = 0;
-    let first_step = dem.steps();
-    let mut deepest = 0.0_f64;
-    let mut buried = 0;
-    let reductions_before = dem.time_step_reductions();
-    let raises_before = dem.inertia_raises();
-    let mut halted = false;
-    let converged = loop {
-        let stress = dem.walls()[platen].force.z / area;
-        servo.update(dem, platen, stress, target);
-        dem.step();
-        deepest = deepest.max(dem.deepest_wall_overlap());
-        dem.enforce_stability().map_err(SceneError::Unstable)?;
-        if dem.steps() % CHECK_INTERVAL == 0 {
-            dem.check_finite().map_err(SceneError::Unstable)?;
-            buried = buried.max(dem.check_contained().map_err(SceneError::Unstable)?);
-        }
-        // The budget is checked after a due pass has run, never instead of it, so that
-        // a level loaded in several `advance` calls follows the uninterrupted one.
-        let out_of_budget = dem.steps() - first_step >= budget;
-        // No pass ran: none was due, or an early pass waits for the packing to rest.
-        let Some(broke) = layer.step(dem) else {
-            if out_of_budget {
-                break false;
-            }
-            continue;
-        };
-        passes += 1;
-        let stress = dem.walls()[platen].force.z / area;
-        broke_since_report += broke;
-        held_since_report += layer.held_in_last_pass();
-        if progress && passes % PASSES_PER_REPORT == 0 {
-            // Fragments held back by `release_overlap` are shown only where the rule is on.
-            let held = match layer.config().release_overlap {
-                Some(_) => format!(" ({held_since_report} tests held for unreleased fragments)"),
-                None => String::new(),
-            };
-            eprintln!(
-                "    {:.3} MPa level: pass {passes}, {broke_since_report} broke in the last {PASSES_PER_REPORT}{held}, {} particles, d_max/d_min = {:.0}, σ = {:.3} MPa",
-                target / 1e6,
-                dem.particles().len(),
-                size_ratio(&dem.particles().radius),
-                stress / 1e6
-            );
-            broke_since_report = 0;
-            held_since_report = 0;
-        }
-        let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
-        let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
-        halted = broke > 0 && past_size_ratio(dem.particles(), halt_size_ratio);
-        if settled || halted || passes >= max_passes || out_of_budget {
-            break settled;
-        }
-    };
-    Ok(Held {
-        converged,
-        passes,
-        deepest_wall_overlap: deepest,
-        time_step_reductions: dem.time_step_reductions() - reductions_before,
-        inertia_raises: dem.inertia_raises() - raises_before,
-        buried_in_walls: buried,
-        halted,
-    })
-}
-
 /// Whether d_max/d_min has passed `limit` (never without one). Asked only after a pass
 /// that broke grains, so that it is the breakage that carries a run past its limit.
 pub(super) fn past_size_ratio(particles: &ParticleStore, limit: Option<f64>) -> bool {
@@ -678,7 +631,7 @@ pub(super) fn print_halt(stage: Option<&Stage>, limit: Option<f64>) {
 /// when this passed 1000 and the time step with it became unsustainable (its
 /// discussion of Fig. 5); in a level that keeps breaking, a fast-growing ratio marks a
 /// cascade of fragments in one place.
-fn size_ratio(radius: &[f64]) -> f64 {
+pub(super) fn size_ratio(radius: &[f64]) -> f64 {
     let (lo, hi) = radius
         .iter()
         .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &r| {

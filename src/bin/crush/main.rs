@@ -152,8 +152,12 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 return Ok(());
             }
+            let inside = match run.passes_in_progress() {
+                Some(passes) => format!(", inside the next after {passes} of its breakage passes"),
+                None => String::new(),
+            };
             eprintln!(
-                "resuming {} after {} recorded levels",
+                "resuming {} after {} recorded levels{inside}",
                 dir.display(),
                 run.summary().stages.len()
             );
@@ -240,6 +244,7 @@ fn change_neighbor(run: &mut OedometerRun, json: &str, dir: &std::path::Path) ->
     };
     changes.push(serde_json::json!({
         "levels_recorded_before": run.summary().stages.len(),
+        "passes_into_next_level": run.passes_in_progress().unwrap_or(0),
         "neighbor": spec,
     }));
     write_json(&path, &changes)?;
