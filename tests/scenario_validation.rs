@@ -391,6 +391,27 @@ fn a_halt_size_ratio_must_lie_above_the_samples_own() {
 /// Every file in `scenarios/` parses and validates, and `scenarios/README.md` names it:
 /// the figure files are run only in long sessions, so a field renamed in the library
 /// must fail here rather than at the start of an hour-long run.
+/// The single-particle scene runs without gravity, so a scenario that asks for one is
+/// refused rather than silently run without it.
+#[test]
+fn a_single_particle_test_refuses_gravity() {
+    let text = scenario_text("single_particle_silica.json");
+    Scenario::from_json(&text).unwrap().validate().unwrap();
+    let with_gravity = |g: &str| {
+        let t = text.replacen(
+            "\"material\": \"quartz\",",
+            &format!("\"material\": \"quartz\", \"gravity\": {g},"),
+            1,
+        );
+        assert_ne!(t, text, "test setup: the field was not added");
+        Scenario::from_json(&t).and_then(|s| s.validate())
+    };
+    let e = with_gravity("[0, 0, -9.81]").expect_err("gravity must be refused");
+    assert_eq!(e.field(), "gravity");
+    assert!(e.to_string().contains("without gravity"), "{e}");
+    with_gravity("[0, 0, 0]").expect("zero gravity is what the scene runs");
+}
+
 #[test]
 fn every_scenario_file_is_valid_and_named_in_the_readme() {
     let (dir, readme) = (scenarios_dir(), scenario_text("README.md"));

@@ -50,6 +50,15 @@ impl SingleParticleSpec {
     pub fn setup(&self, common: &Common) -> Result<SingleParticleSetup, ScenarioError> {
         positive("diameter", self.diameter)?;
         positive("platen_speed", self.platen_speed)?;
+        // The scene compresses one grain between two platens without gravity, in both
+        // solver variants; a gravity given here would be ignored, so it is refused.
+        if common.gravity.is_some_and(|g| g != [0.0; 3]) {
+            return Err(ScenarioError::invalid(
+                "gravity",
+                "a single-particle test compresses one grain between two platens without gravity \
+                 (the paper's Fig. 1 tests); leave the field out or set it to [0, 0, 0]",
+            ));
+        }
         if self.count == 0 {
             return Err(ScenarioError::invalid(
                 "count",
