@@ -196,50 +196,81 @@ fn run_dirs<const N: usize>(
     (base, dirs)
 }
 
-#[test]
-fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
+/// The small scenario run to its end in `whole`, beside an empty `split` for a run of it
+/// that is interrupted, both under `base`.
+struct Uninterrupted {
+    s: Scenario,
+    setup: OedometerSetup,
+    base: std::path::PathBuf,
+    whole: std::path::PathBuf,
+    split: std::path::PathBuf,
+    run: OedometerRun,
+    summary: rapier_crush::scene::OedometerSummary,
+}
+
+fn uninterrupted(tag: &str) -> Uninterrupted {
     let (s, setup) = small_setup();
-    let (base, [whole, split]) = run_dirs("resume", ["whole", "split"]);
-    let mut uninterrupted = prepare(&s, &setup);
-    let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
-    assert!(reference.complete);
+    let (base, [whole, split]) = run_dirs(tag, ["whole", "split"]);
+    let mut run = prepare(&s, &setup);
+    let summary = run.run(&whole, None, false).unwrap().clone();
+    assert!(summary.complete);
+    Uninterrupted {
+        s,
+        setup,
+        base,
+        whole,
+        split,
+        run,
+        summary,
+    }
+}
 
-    // Stop after two levels, as if killed, and leave a stray row of a level that never
-    // reached its checkpoint; then continue from the directory alone.
-    let mut first = prepare(&s, &setup);
-    first.run(&split, Some(2), false).unwrap();
-    assert!(!first.summary().complete);
-    drop(first);
-    std::fs::OpenOptions::new()
-        .append(true)
-        .open(split.join("compression.csv"))
-        .and_then(|mut f| std::io::Write::write_all(&mut f, b"9,9,9\n"))
-        .unwrap();
-    let mut resumed = OedometerRun::resume(&split).unwrap();
-    assert_eq!(resumed.summary().stages.len(), 2);
-    let continued = resumed.run(&split, None, false).unwrap().clone();
-
-    assert!(reference.stages.iter().any(|st| st.breakages > 0));
-    assert_eq!(physics_of(continued), physics_of(reference.clone()));
+/// Asserts that `resumed`, continued in the split directory, ended as the uninterrupted
+/// run did: every particle bit for bit and the same gradings.
+fn assert_ends_as(reference: &Uninterrupted, resumed: &OedometerRun) {
     let (a, b) = (
-        uninterrupted.solver().particles(),
+        reference.run.solver().particles(),
         resumed.solver().particles(),
     );
     assert_eq!(a.position, b.position, "positions must agree bit for bit");
     assert_eq!(a.velocity, b.velocity);
     assert_eq!(a.id, b.id);
     let csv = |d: &std::path::Path| std::fs::read_to_string(d.join("psd.csv")).unwrap();
-    assert_eq!(csv(&whole), csv(&split));
-    let rows = std::fs::read_to_string(split.join("compression.csv")).unwrap();
-    assert_eq!(rows.lines().count(), 1 + reference.stages.len());
+    assert_eq!(csv(&reference.whole), csv(&reference.split));
+}
+
+#[test]
+fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
+    let reference = uninterrupted("resume");
+
+    // Stop after two levels, as if killed, and leave a stray row of a level that never
+    // reached its checkpoint; then continue from the directory alone.
+    let mut first = prepare(&reference.s, &reference.setup);
+    first.run(&reference.split, Some(2), false).unwrap();
+    assert!(!first.summary().complete);
+    drop(first);
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(reference.split.join("compression.csv"))
+        .and_then(|mut f| std::io::Write::write_all(&mut f, b"9,9,9\n"))
+        .unwrap();
+    let mut resumed = OedometerRun::resume(&reference.split).unwrap();
+    assert_eq!(resumed.summary().stages.len(), 2);
+    let continued = resumed.run(&reference.split, None, false).unwrap().clone();
+
+    assert!(reference.summary.stages.iter().any(|st| st.breakages > 0));
+    assert_eq!(physics_of(continued), physics_of(reference.summary.clone()));
+    assert_ends_as(&reference, &resumed);
+    let rows = std::fs::read_to_string(reference.split.join("compression.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + reference.summary.stages.len());
 
     // A run set up to stop at 1 MPa, finished, then extended to the reference's 2 MPa
     // (`crush resume --max-stress-mpa`), is the reference run too.
-    let extended = base.join("extended");
+    let extended = reference.base.join("extended");
     std::fs::create_dir_all(&extended).unwrap();
-    let mut short_setup = setup.clone();
+    let mut short_setup = reference.setup.clone();
     short_setup.loading.max_stress = 1.0e6;
-    let mut short = prepare(&s, &short_setup);
+    let mut short = prepare(&reference.s, &short_setup);
     assert!(short.run(&extended, None, false).unwrap().complete);
     drop(short);
     let mut resumed = OedometerRun::resume(&extended).unwrap();
@@ -247,11 +278,13 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
         resumed.extend_to(0.5e6).is_err(),
         "a lower maximum is refused"
     );
-    resumed.extend_to(setup.loading.max_stress).unwrap();
+    resumed
+        .extend_to(reference.setup.loading.max_stress)
+        .unwrap();
     assert!(!resumed.summary().complete);
     let continued = resumed.run(&extended, None, false).unwrap().clone();
-    assert_eq!(physics_of(continued), physics_of(reference));
-    std::fs::remove_dir_all(&base).ok();
+    assert_eq!(physics_of(continued), physics_of(reference.summary.clone()));
+    std::fs::remove_dir_all(&reference.base).ok();
 }
 
 /// A run stopped inside a level, between two of its breakage passes, keeps that level's
@@ -259,41 +292,31 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
 /// too, is the uninterrupted run's.
 #[test]
 fn a_run_interrupted_inside_a_level_resumes_inside_it() {
-    let (s, setup) = small_setup();
-    let (base, [whole, split]) = run_dirs("resume-mid-level", ["whole", "split"]);
-    let mut uninterrupted = prepare(&s, &setup);
-    let reference = uninterrupted.run(&whole, None, false).unwrap().clone();
-    let passes = reference.stages[1].passes;
+    let reference = uninterrupted("resume-mid-level");
+    let passes = reference.summary.stages[1].passes;
     assert!(passes >= 3, "the second level must see passes ({passes})");
 
     // One level, then part of the second, stopped after its second pass and saved, as
     // the run's own checkpoint every ten passes is. A call of 500 steps is shorter than
     // the breakage interval, so it stops at each pass in turn.
-    let mut first = prepare(&s, &setup);
-    first.run(&split, Some(1), false).unwrap();
+    let mut first = prepare(&reference.s, &reference.setup);
+    first.run(&reference.split, Some(1), false).unwrap();
     while first.passes_in_progress().unwrap_or(0) < 2 {
         let (steps, _) = first.advance(500).unwrap();
         assert_eq!(steps, 500, "the level ended before its second pass");
     }
-    first.save(&split).unwrap();
+    first.save(&reference.split).unwrap();
     drop(first);
 
-    let mut resumed = OedometerRun::resume(&split).unwrap();
+    let mut resumed = OedometerRun::resume(&reference.split).unwrap();
     assert_eq!(resumed.summary().stages.len(), 1);
     assert_eq!(resumed.passes_in_progress(), Some(2));
-    let continued = resumed.run(&split, None, false).unwrap().clone();
+    let continued = resumed.run(&reference.split, None, false).unwrap().clone();
     assert_eq!(resumed.passes_in_progress(), None);
     assert_eq!(continued.stages[1].passes, passes);
-    assert_eq!(physics_of(continued), physics_of(reference));
-    let (a, b) = (
-        uninterrupted.solver().particles(),
-        resumed.solver().particles(),
-    );
-    assert_eq!(a.position, b.position, "positions must agree bit for bit");
-    assert_eq!(a.id, b.id);
-    let csv = |d: &std::path::Path| std::fs::read_to_string(d.join("psd.csv")).unwrap();
-    assert_eq!(csv(&whole), csv(&split));
-    std::fs::remove_dir_all(&base).ok();
+    assert_eq!(physics_of(continued), physics_of(reference.summary.clone()));
+    assert_ends_as(&reference, &resumed);
+    std::fs::remove_dir_all(&reference.base).ok();
 }
 
 #[test]

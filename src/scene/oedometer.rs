@@ -379,18 +379,18 @@ impl OedometerRun {
         };
         let clock = Instant::now();
         let wall_before = self.summary.wall_time[1];
+        let wall_now = || wall_before + clock.elapsed().as_secs_f64();
         for (level, &target) in all.iter().enumerate().take(last).skip(first) {
-            let pause = Some(PASSES_PER_REPORT);
             let held = loop {
-                match self.hold(target, u64::MAX, pause, progress)? {
+                match self.hold(target, u64::MAX, Some(PASSES_PER_REPORT), progress)? {
                     LevelOutcome::Ended(held) => break held,
                     LevelOutcome::Paused => {
-                        self.summary.wall_time[1] = wall_before + clock.elapsed().as_secs_f64();
+                        self.summary.wall_time[1] = wall_now();
                         self.save(dir)?;
                     }
                 }
             };
-            let wall = wall_before + clock.elapsed().as_secs_f64();
+            let wall = wall_now();
             let stage = record_stage(
                 &self.dem,
                 &self.layer,
