@@ -44,7 +44,9 @@ pub struct SingleParticleSummary {
 }
 
 /// Runs every test. Each uses a fresh solver and a strength stream seeded by
-/// `seed` + test index, so any test can be reproduced alone.
+/// `seed` + test index, so any test can be reproduced alone. The test is without
+/// gravity, as the paper's calibration: the gravity of `config` is not used (a scenario
+/// file that sets one is refused at validation).
 pub fn run_single_particle(
     setup: &SingleParticleSetup,
     config: DemConfig,

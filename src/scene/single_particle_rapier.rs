@@ -18,7 +18,8 @@ use rapier3d_f64::geometry::ColliderBuilder;
 use rapier3d_f64::pipeline::PhysicsWorld;
 
 /// Runs every test through a rapier variant; test k uses the strength stream seeded by
-/// `seed` + k, as with `dem`, so the two see the same strengths.
+/// `seed` + k, as with `dem`, so the two see the same strengths. Without gravity, as
+/// [`run_single_particle`](super::run_single_particle).
 pub fn run_single_particle_rapier(
     setup: &SingleParticleSetup,
     config: DemConfig,

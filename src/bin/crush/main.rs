@@ -167,7 +167,7 @@ fn run(cli: Cli) -> Result<()> {
             println!("results in {}", dir.display());
             Ok(())
         }
-        Command::Accuracy(args) => accuracy::run(&args),
+        Command::Accuracy(args) => in_threads(args.threads, || accuracy::run(&args)),
         Command::Compare(args) => compare::run(&args),
         Command::Ensemble(args) => ensemble::run(&args),
         Command::Bench(args) => in_threads(args.threads, || bench::run(&args)),

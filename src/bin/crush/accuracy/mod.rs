@@ -49,6 +49,10 @@ pub struct AccuracyArgs {
     /// output directory.
     #[arg(long)]
     pub replot: bool,
+    /// Worker threads (default: all cores). The wall times are those of runs stepped
+    /// inside this pool, as `crush run` steps them.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// One measured setting.
