@@ -103,3 +103,19 @@ fn check_crushing_row(f: &[&str], err: f64) {
         "{f:?}: error {err} above {bound} and the noise {noise}"
     );
 }
+
+/// `--threads 0` is refused with a message that names the option, before anything runs.
+#[test]
+fn the_accuracy_report_refuses_zero_threads() {
+    let dir = std::env::temp_dir().join(format!("crush-accuracy-zero-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args(["accuracy", "--threads", "0", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--threads must be at least 1"), "{stderr}");
+    assert!(!dir.join("accuracy.csv").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
