@@ -58,6 +58,45 @@ where
     }
 }
 
+/// Calls `f(first_index, a_chunk, b_chunk, c_chunk)` over matching chunks of length
+/// `chunk` of three slices of equal length, and returns what each call returned, in
+/// chunk order.
+pub fn zip3_chunks<A, B, C, R, F>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    chunk: usize,
+    f: F,
+) -> Vec<R>
+where
+    A: Send,
+    B: Send,
+    C: Send,
+    R: Send,
+    F: Fn(usize, &mut [A], &mut [B], &mut [C]) -> R + Sync + Send,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len());
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .zip(c.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, ((a, b), c))| f(k * chunk, a, b, c))
+            .collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        a.chunks_mut(chunk)
+            .zip(b.chunks_mut(chunk))
+            .zip(c.chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, ((a, b), c))| f(k * chunk, a, b, c))
+            .collect()
+    }
+}
+
 /// The indices of chunk `c` of 0..n in chunks of `chunk`.
 fn chunk_range(c: usize, chunk: usize, n: usize) -> std::ops::Range<usize> {
     c * chunk..((c + 1) * chunk).min(n)

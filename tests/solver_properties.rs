@@ -160,8 +160,8 @@ fn thread_count_does_not_change_a_single_bit() {
             .build()
             .unwrap()
             .install(|| {
-                // Converge until there are enough pairs for the blocked, parallel
-                // force loop (16,384), then some more.
+                // Converge until the blocked, parallel force loop (from 4,096 pairs)
+                // has many blocks and crossing pairs, then some more.
                 let mut dem = cloud(7, 6000);
                 let mut steps = 0;
                 while dem.candidate_pairs() < 16_384 && steps < 50_000 {

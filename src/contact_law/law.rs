@@ -92,7 +92,12 @@ impl ContactLaw {
         let tangential_force = match tangential {
             Some(xi) if pair.friction > 0.0 => {
                 let k_t = 8.0 * pair.g_eff * sqrt_rd;
-                let gamma_t = damp * (k_t * pair.m_eff).sqrt();
+                // Without dashpots, no square root: γ_t is +0 either way.
+                let gamma_t = if damp > 0.0 {
+                    damp * (k_t * pair.m_eff).sqrt()
+                } else {
+                    0.0
+                };
                 let v_t = v_rel - n * v_n;
                 mindlin::tangential_force(xi, n, &v_t, dt, k_t, gamma_t, pair.friction * normal)
             }

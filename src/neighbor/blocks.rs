@@ -4,15 +4,17 @@
 //!
 //! Why blocks: a block owns the loads of its particles. Its pairs are those whose first
 //! particle is in it; a pair whose second particle is in it too is scattered to both
-//! loads at once, while the load stays in cache. Only the pairs that reach into a later
-//! block leave their second half for a short pass afterwards, which runs block by block
-//! too: each block takes the crossing pairs that reach into it, in pair order. Particles
-//! are in Morton order, so those are few. The blocks do not depend on the number of
-//! threads, so neither do the sums.
+//! loads at once, while the load stays in cache. A pair that reaches into a later block
+//! is evaluated again by that block, before its own pairs, without keeping anything:
+//! particles are in Morton order, so those pairs are few, and each particle's load is
+//! then summed in ascending pair order, as one pass over the whole list would sum it,
+//! whatever the threads and the size of the blocks.
 
-/// Particles per block. Fixed, so that the order of every sum is the same for any
-/// number of threads; small enough for 20,000 particles to make ten blocks.
-pub const BLOCK_PARTICLES: usize = 2048;
+/// Particles per block. The sums do not depend on it (see the module docs), only the
+/// speed: 1,024 makes three blocks of 2,600 particles for two threads, against one and
+/// a part with 2,048, and costs no more at 12,000 particles (`docs/benchmarks.md`);
+/// 512 was 12 % slower there on one thread, from the crossing pairs evaluated twice.
+pub const BLOCK_PARTICLES: usize = 1024;
 
 /// The blocks of a pair list sorted by first particle.
 #[derive(Clone, Debug, Default)]
@@ -76,11 +78,16 @@ impl PairBlocks {
         (particles, self.pair_start[b]..self.pair_start[b + 1])
     }
 
-    /// The pairs that reach from an earlier block into block b, ascending.
-    pub fn crossing_into(&self, b: usize) -> impl Iterator<Item = usize> + '_ {
-        self.crossing[self.crossing_start[b]..self.crossing_start[b + 1]]
-            .iter()
-            .map(|&k| k as usize)
+    /// Every pair that reaches from one block into a later one, grouped by the block it
+    /// reaches into and ascending within each group.
+    pub fn crossing(&self) -> impl Iterator<Item = usize> + '_ {
+        self.crossing.iter().map(|&k| k as usize)
+    }
+
+    /// The pairs that reach from an earlier block into block b, ascending, each with its
+    /// position in [`Self::crossing`].
+    pub fn crossing_into(&self, b: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (self.crossing_start[b]..self.crossing_start[b + 1]).map(|c| (c, self.crossing[c] as usize))
     }
 }
 
@@ -115,9 +122,12 @@ mod tests {
             (2 * BLOCK_PARTICLES..2 * BLOCK_PARTICLES + 5, 8..9)
         );
         // Grouped by the block they reach into, in pair order within each group.
-        let into = |b| blocks.crossing_into(b).collect::<Vec<_>>();
+        let into = |b| blocks.crossing_into(b).map(|(_, k)| k).collect::<Vec<_>>();
         assert_eq!(into(0), Vec::<usize>::new());
         assert_eq!(into(1), [1, 3]);
         assert_eq!(into(2), [2, 6, 7]);
+        let positions = (0..3).flat_map(|b| blocks.crossing_into(b).map(|(c, _)| c));
+        assert!(positions.eq(0..5));
+        assert!(blocks.crossing().eq([1, 3, 2, 6, 7]));
     }
 }

@@ -14,7 +14,7 @@ use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
 use crate::neighbor::{PairBlocks, PairList, SearchStats, SkinCap, WallList};
-use crate::parallel::{for_each_task, max_index, zip_chunks, CHEAP_CHUNK};
+use crate::parallel::{for_each_task, max_index, zip3_chunks, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
@@ -23,9 +23,11 @@ use std::ops::Range;
 /// Particle–wall candidates per parallel work item.
 const WALL_CHUNK: usize = 512;
 /// Below this many candidate pairs a step is too short for fork–join to pay off (620
-/// grains: 2 threads ran at 0.54× of one), so the pairs are taken in one block. The
-/// choice depends on the list only, never on the number of threads.
-const BLOCKED_MIN_PAIRS: usize = 16_384;
+/// grains: 2 threads ran at 0.54× of one), so the pairs are taken in one loop. Both
+/// paths give the same bits, so this only sets the speed: at 4,096 instead of 16,384
+/// pairs (with blocks of 1,024 particles), the 17 MPa level from 2,533 grains ran 1.3
+/// times faster on two threads and no slower on one (`docs/benchmarks.md`).
+const BLOCKED_MIN_PAIRS: usize = 4096;
 /// Particles per parallel work item of a kick or a drift.
 const PARTICLE_CHUNK: usize = 1024;
 /// Below this many particles a kick or a drift runs as one work item: each particle
@@ -357,8 +359,7 @@ impl DemSolver {
     pub fn step(&mut self) {
         self.prepare();
         let dt = self.dt;
-        self.kick(0.5 * dt);
-        let used_skin = self.drift(dt);
+        let used_skin = self.kick_and_drift(0.5 * dt, dt);
         for wall in &mut self.walls {
             let dx = wall.velocity * dt;
             wall.shape.translate(&dx);
@@ -650,36 +651,18 @@ impl DemSolver {
     /// as [`Self::contact_limit`] measures it.
     fn kick(&mut self, h: f64) -> f64 {
         let alpha = self.config.damping.local_alpha();
-        let p = &mut self.particles;
-        let (mass, scale, radius, load) = (&p.mass, &p.mass_scale, &p.radius, &self.load);
-        let chunk = work_item(p.len(), SERIAL_BELOW, PARTICLE_CHUNK);
+        let (kick, velocity, angular_velocity, _) =
+            HalfKick::split(&mut self.particles, &self.load, alpha, h);
+        let chunk = work_item(velocity.len(), SERIAL_BELOW, PARTICLE_CHUNK);
         let omega2 = zip_chunks(
-            &mut p.velocity,
-            &mut p.angular_velocity,
+            velocity,
+            angular_velocity,
             chunk,
             chunk,
             |first, vel, ang| {
                 let mut omega2_max = 0.0_f64;
                 for (k, (v, w)) in vel.iter_mut().zip(ang.iter_mut()).enumerate() {
-                    let i = first + k;
-                    let m = mass[i] * scale[i];
-                    let inertia = 0.4 * m * radius[i] * radius[i];
-                    let Load {
-                        force,
-                        torque,
-                        stiffness,
-                    } = load[i];
-                    omega2_max = omega2_max.max(contact_omega2(stiffness, m));
-                    let (force, torque) = if alpha > 0.0 {
-                        (
-                            local_damping(force, v, alpha),
-                            local_damping(torque, w, alpha),
-                        )
-                    } else {
-                        (force, torque)
-                    };
-                    *v += force * (h / m);
-                    *w += torque * (h / inertia);
+                    omega2_max = omega2_max.max(kick.apply(first + k, v, w));
                 }
                 omega2_max
             },
@@ -687,24 +670,30 @@ impl DemSolver {
         omega2.into_iter().fold(0.0, f64::max)
     }
 
-    /// Drift: x += v dt. Returns whether some particle has now used up its skin, so
-    /// that the pair list must be rebuilt (the test of [`PairList::is_stale`], made on
-    /// the way instead of in a second pass over the positions).
-    fn drift(&mut self, dt: f64) -> bool {
-        let p = &mut self.particles;
-        let (velocity, radius, list) = (&p.velocity, &p.radius, &self.list);
-        let tracked = list.tracks(velocity.len());
-        let used_skin = zip_chunks(
-            &mut p.position,
-            &mut [] as &mut [()],
-            work_item(velocity.len(), SERIAL_BELOW, PARTICLE_CHUNK),
-            0,
-            |first, pos, _| {
+    /// The first half kick and the drift x += v dt in one pass over the particles (each
+    /// particle's arithmetic is that of the two passes, so are its bits). Returns
+    /// whether some particle has now used up its skin, so that the pair list must be
+    /// rebuilt (the test of [`PairList::is_stale`], made on the way instead of in a
+    /// second pass over the positions).
+    fn kick_and_drift(&mut self, h: f64, dt: f64) -> bool {
+        let alpha = self.config.damping.local_alpha();
+        let list = &self.list;
+        let (kick, velocity, angular_velocity, position) =
+            HalfKick::split(&mut self.particles, &self.load, alpha, h);
+        let n = velocity.len();
+        let tracked = list.tracks(n);
+        let used_skin = zip3_chunks(
+            velocity,
+            angular_velocity,
+            position,
+            work_item(n, SERIAL_BELOW, PARTICLE_CHUNK),
+            |first, vel, ang, pos| {
                 let mut used = false;
-                for (k, x) in pos.iter_mut().enumerate() {
+                for (k, ((v, w), x)) in vel.iter_mut().zip(ang.iter_mut()).zip(pos).enumerate() {
                     let i = first + k;
-                    *x += velocity[i] * dt;
-                    used |= tracked && list.has_used_skin(i, x, radius[i]);
+                    kick.apply(i, v, w);
+                    *x += *v * dt;
+                    used |= tracked && list.has_used_skin(i, x, kick.radius[i]);
                 }
                 used
             },
@@ -714,10 +703,10 @@ impl DemSolver {
 
     /// Evaluates every contact force, then each particle's load and each wall's force.
     fn compute_forces(&mut self) {
-        self.compute_wall_forces();
         if self.list.len() >= BLOCKED_MIN_PAIRS {
             self.compute_blocked();
         } else {
+            self.compute_wall_forces();
             self.compute_and_scatter();
         }
         for wall in &mut self.walls {
@@ -743,44 +732,41 @@ impl DemSolver {
         }
     }
 
-    /// The pair forces block by block (see [`crate::neighbor::PairBlocks`]), blocks in
-    /// parallel: each block evaluates its pairs and adds them to the loads it owns at
-    /// once. A second parallel pass over the blocks then adds to each block's loads the
-    /// second halves of the pairs that cross into it, in pair order, and then its
-    /// particles' wall forces, in entry order. Every particle's sum has the order it
-    /// would have in one pass over all pairs and then all walls, whatever the threads.
+    /// The pair and wall forces block by block (see [`crate::neighbor::PairBlocks`]),
+    /// blocks in parallel, in one parallel section: each block first evaluates again,
+    /// without keeping them, the pairs that reach into it from earlier blocks and adds
+    /// their second halves to its loads; then it evaluates its own pairs, adding each to
+    /// the loads it owns, and last its particles' wall contacts. Every particle's load is
+    /// so summed in exactly the order of one pass over all pairs and then all walls
+    /// ([`Self::compute_and_scatter`]), bit for bit, whatever the threads or the size of
+    /// the blocks.
     fn compute_blocked(&mut self) {
         // The outputs are moved out for the loop so that the kernel can borrow the rest
         // of the solver (O(1), no copy).
         let mut states = std::mem::take(&mut self.pair_state);
         let mut history = std::mem::take(&mut self.list.history);
+        let mut wall_states = std::mem::take(&mut self.wall_state);
+        let mut wall_history = std::mem::take(&mut self.walls_near.history);
         let mut load = std::mem::take(&mut self.load);
         load.resize(self.particles.len(), Load::default());
         self.list.update_blocks(self.particles.len());
         let blocks = self.list.blocks();
-        let ctx = self.pair_context();
         let (pairs, g) = (&self.list.pairs, self.config.gravity);
-        let tasks = block_tasks(blocks, &mut load, pairs, &mut states, &mut history);
-        for_each_task(tasks, |task| force_block(&ctx, g, task));
-        let (radius, entries) = (&self.particles.radius, &self.walls_near.entries);
-        let wall_state = &self.wall_state;
-        for_each_task(block_loads(blocks, &mut load), |(b, particles, loads)| {
-            for k in blocks.crossing_into(b) {
-                let state = &states[k];
-                if state.overlap > 0.0 {
-                    let j = pairs[k][1] as usize;
-                    loads[j - particles.start].add_pair(state, radius[j], false);
-                }
-            }
-            let lo = entries.partition_point(|&[i, _]| (i as usize) < particles.start);
-            let hi = entries.partition_point(|&[i, _]| (i as usize) < particles.end);
-            for (&[i, _], s) in entries[lo..hi].iter().zip(&wall_state[lo..hi]) {
-                let i = i as usize;
-                loads[i - particles.start].add_wall(s, radius[i]);
-            }
+        let crossing = CrossingPairs::before_step(blocks, pairs, &history);
+        let walls = WallPart {
+            entries: &self.walls_near.entries,
+            states: &mut wall_states,
+            history: &mut wall_history,
+        };
+        let (ctx, wall_ctx) = (self.pair_context(), self.wall_context());
+        let tasks = block_tasks(blocks, &mut load, pairs, &mut states, &mut history, walls);
+        for_each_task(tasks, |task| {
+            force_block(&ctx, &wall_ctx, g, &crossing, task)
         });
         self.pair_state = states;
         self.list.history = history;
+        self.wall_state = wall_states;
+        self.walls_near.history = wall_history;
         self.load = load;
     }
 
@@ -800,39 +786,105 @@ impl DemSolver {
                 load[j].add_pair(state, ctx.p.radius[j], false);
             }
         }
+        let (entries, radius) = (&self.walls_near.entries, &ctx.p.radius);
+        add_wall_loads(entries, &self.wall_state, 0, &mut load, radius);
         self.pair_state = states;
         self.list.history = history;
         self.load = load;
-        self.add_wall_loads();
     }
 
-    fn add_wall_loads(&mut self) {
-        for (&[i, _], s) in self.walls_near.entries.iter().zip(&self.wall_state) {
-            let i = i as usize;
-            self.load[i].add_wall(s, self.particles.radius[i]);
+    fn wall_context(&self) -> WallContext<'_> {
+        WallContext {
+            walls: &self.walls,
+            moduli: &self.wall_moduli,
+            n_materials: self.materials.len(),
+            law: &self.law,
+            dt: self.dt,
         }
     }
 
+    /// Evaluates every wall candidate, in chunks in parallel (the one-block path; the
+    /// blocked one evaluates each block's candidates in the block).
     fn compute_wall_forces(&mut self) {
-        let p = &self.particles;
-        let nm = self.materials.len();
-        let (walls, wall_moduli) = (&self.walls, &self.wall_moduli);
-        let (law, dt) = (&self.law, self.dt);
+        let mut states = std::mem::take(&mut self.wall_state);
+        let mut history = std::mem::take(&mut self.walls_near.history);
+        let (p, ctx) = (&self.particles, self.wall_context());
         let entries = &self.walls_near.entries;
         let chunk = work_item(entries.len(), WALL_SERIAL_BELOW, WALL_CHUNK);
         zip_chunks(
-            &mut self.wall_state,
-            &mut self.walls_near.history,
+            &mut states,
+            &mut history,
             chunk,
             chunk,
             |first, states, history| {
-                for (k, state) in states.iter_mut().enumerate() {
-                    let [i, w] = entries[first + k].map(|x| x as usize);
-                    let em = wall_moduli[w * nm + p.material[i]];
-                    *state = wall_contact(p, i, &walls[w], em, law, dt, history.get_mut(k));
-                }
+                let entries = &entries[first..first + states.len()];
+                ctx.evaluate(p, entries, states, history);
             },
         );
+        self.wall_state = states;
+        self.walls_near.history = history;
+    }
+}
+
+/// What a half kick reads of each particle: its true mass and density scaling, its
+/// radius and its load, and the local damping coefficient.
+struct HalfKick<'a> {
+    mass: &'a [f64],
+    scale: &'a [f64],
+    radius: &'a [f64],
+    load: &'a [Load],
+    alpha: f64,
+    h: f64,
+}
+
+impl<'a> HalfKick<'a> {
+    /// The half kick of length `h` (s) by `load`, with local damping `alpha`, split off
+    /// the rest of `p`: what it reads, and the velocities, angular velocities and
+    /// positions.
+    fn split(
+        p: &'a mut ParticleStore,
+        load: &'a [Load],
+        alpha: f64,
+        h: f64,
+    ) -> (Self, &'a mut [Vector], &'a mut [Vector], &'a mut [Vector]) {
+        let kick = Self {
+            mass: &p.mass,
+            scale: &p.mass_scale,
+            radius: &p.radius,
+            load,
+            alpha,
+            h,
+        };
+        (
+            kick,
+            &mut p.velocity,
+            &mut p.angular_velocity,
+            &mut p.position,
+        )
+    }
+
+    /// Kicks particle i's velocity `v` and angular velocity `w`; returns its contact
+    /// frequency squared (1/s²).
+    #[inline(always)]
+    fn apply(&self, i: usize, v: &mut Vector, w: &mut Vector) -> f64 {
+        let m = self.mass[i] * self.scale[i];
+        let inertia = 0.4 * m * self.radius[i] * self.radius[i];
+        let Load {
+            force,
+            torque,
+            stiffness,
+        } = self.load[i];
+        let (force, torque) = if self.alpha > 0.0 {
+            (
+                local_damping(force, v, self.alpha),
+                local_damping(torque, w, self.alpha),
+            )
+        } else {
+            (force, torque)
+        };
+        *v += force * (self.h / m);
+        *w += torque * (self.h / inertia);
+        contact_omega2(stiffness, m)
     }
 }
 
@@ -852,30 +904,139 @@ fn gravity_loads(load: &mut Vec<Load>, mass: &[f64], g: Vector) {
     load.extend(mass.iter().map(|&m| Load::weight(m, g)));
 }
 
-/// One block of the blocked force loop: the loads of its particles, and its pairs with
-/// their states and tangential histories (the histories empty without friction).
+/// One block of the blocked force loop: the loads of its particles, its pairs with their
+/// states and tangential histories (the histories empty without friction), and its
+/// particles' wall candidates.
 struct BlockTask<'a> {
+    block: usize,
     particles: Range<usize>,
     load: &'a mut [Load],
     pairs: &'a [[u32; 2]],
     states: &'a mut [PairState],
     history: &'a mut [Vector],
+    walls: WallPart<'a>,
 }
 
-/// One block's part of the blocked force loop: its particles' loads start from their
-/// weight, then each of its pairs is evaluated and added to the loads the block owns.
-fn force_block(ctx: &PairContext<'_>, g: Vector, task: BlockTask<'_>) {
+/// Everything a particle–wall contact reads besides the particles.
+struct WallContext<'a> {
+    walls: &'a [Wall],
+    /// E*, G* of wall–material pairs, indexed `wall * n_materials + material`.
+    moduli: &'a [EffectiveModuli],
+    n_materials: usize,
+    law: &'a ContactLaw,
+    dt: f64,
+}
+
+impl WallContext<'_> {
+    /// Evaluates the wall candidates `entries` into `states`, advancing their
+    /// tangential `history` (empty without wall friction).
+    fn evaluate(
+        &self,
+        p: &ParticleStore,
+        entries: &[[u32; 2]],
+        states: &mut [WallState],
+        history: &mut [Vector],
+    ) {
+        for (k, (state, &[i, w])) in states.iter_mut().zip(entries).enumerate() {
+            let (i, w) = (i as usize, w as usize);
+            let em = self.moduli[w * self.n_materials + p.material[i]];
+            let wall = &self.walls[w];
+            *state = wall_contact(p, i, wall, em, self.law, self.dt, history.get_mut(k));
+        }
+    }
+}
+
+/// Wall candidates (sorted by particle) with their states and histories.
+struct WallPart<'a> {
+    entries: &'a [[u32; 2]],
+    states: &'a mut [WallState],
+    history: &'a mut [Vector],
+}
+
+/// Adds the wall forces of `entries` to the loads of particles `first..`, in entry
+/// order.
+fn add_wall_loads(
+    entries: &[[u32; 2]],
+    states: &[WallState],
+    first: usize,
+    loads: &mut [Load],
+    radius: &[f64],
+) {
+    for (&[i, _], s) in entries.iter().zip(states) {
+        let i = i as usize;
+        loads[i - first].add_wall(s, radius[i]);
+    }
+}
+
+/// The pairs that reach from one block into a later one, as the later block reads them.
+struct CrossingPairs<'a> {
+    blocks: &'a PairBlocks,
+    pairs: &'a [[u32; 2]],
+    /// Their tangential histories as they were before the step, in
+    /// [`PairBlocks::crossing`] order; empty without friction.
+    history: Vec<Vector>,
+}
+
+impl<'a> CrossingPairs<'a> {
+    /// Copies the crossing pairs' histories: the block that owns such a pair advances
+    /// its history while the block it reaches into evaluates it again.
+    fn before_step(blocks: &'a PairBlocks, pairs: &'a [[u32; 2]], history: &[Vector]) -> Self {
+        let history = if history.is_empty() {
+            Vec::new()
+        } else {
+            blocks.crossing().map(|k| history[k]).collect()
+        };
+        Self {
+            blocks,
+            pairs,
+            history,
+        }
+    }
+
+    /// Evaluates, without keeping anything, each pair that reaches into block `b`, in
+    /// ascending pair order, and passes its second particle and state to `f` when the
+    /// pair is in contact. Same inputs, same bits: the state is the one the owning block
+    /// computes.
+    fn evaluate_into(&self, b: usize, ctx: &PairContext<'_>, mut f: impl FnMut(usize, &PairState)) {
+        for (c, k) in self.blocks.crossing_into(b) {
+            let pair = self.pairs[k];
+            let mut xi = self.history.get(c).copied();
+            if let Some(state) = ctx.evaluate(pair, xi.as_mut()) {
+                f(pair[1] as usize, &state);
+            }
+        }
+    }
+}
+
+/// One block's part of the blocked force loop. Its particles' loads start from their
+/// weight; then come the second halves of the pairs that reach into the block from
+/// earlier ones, then the block's own pairs, each evaluated and added to the loads the
+/// block owns, then its particles' wall contacts, evaluated and added. Within a
+/// particle's load that is ascending pair order, then entry order: the order of one
+/// pass over everything.
+fn force_block(
+    ctx: &PairContext<'_>,
+    wall_ctx: &WallContext<'_>,
+    g: Vector,
+    crossing: &CrossingPairs<'_>,
+    task: BlockTask<'_>,
+) {
     let BlockTask {
+        block,
         particles,
         load,
         pairs,
         states,
         history,
+        walls,
     } = task;
     let p = ctx.p;
     for (l, &m) in load.iter_mut().zip(&p.mass[particles.clone()]) {
         *l = Load::weight(m, g);
     }
+    crossing.evaluate_into(block, ctx, |j, state| {
+        load[j - particles.start].add_pair(state, p.radius[j], false);
+    });
     for (k, (&pair, state)) in pairs.iter().zip(states.iter_mut()).enumerate() {
         ctx.update(state, pair, history.get_mut(k));
         if state.overlap > 0.0 {
@@ -886,52 +1047,59 @@ fn force_block(ctx: &PairContext<'_>, g: Vector, task: BlockTask<'_>) {
             }
         }
     }
+    wall_ctx.evaluate(p, walls.entries, walls.states, walls.history);
+    add_wall_loads(
+        walls.entries,
+        walls.states,
+        particles.start,
+        load,
+        &p.radius,
+    );
 }
 
-/// Cuts the loads into the blocks' disjoint pieces: each block's index, particle range
-/// and loads.
-fn block_loads<'a>(
-    blocks: &PairBlocks,
-    mut load: &'a mut [Load],
-) -> Vec<(usize, Range<usize>, &'a mut [Load])> {
-    (0..blocks.len())
-        .map(|b| {
-            let particles = blocks.block(b).0;
-            let (l, rest) = std::mem::take(&mut load).split_at_mut(particles.len());
-            load = rest;
-            (b, particles, l)
-        })
-        .collect()
+/// Splits the first `n` items off `rest` (all that is left if fewer).
+fn split_front<'a, T>(rest: &mut &'a mut [T], n: usize) -> &'a mut [T] {
+    let n = n.min(rest.len());
+    let (front, back) = std::mem::take(rest).split_at_mut(n);
+    *rest = back;
+    front
 }
 
-/// Cuts the loads, pairs, pair states and histories into the blocks' disjoint pieces.
+/// Cuts the loads, pairs, pair states, wall candidates and their states, and the
+/// histories (empty without friction) into the blocks' disjoint pieces.
 fn block_tasks<'a>(
     blocks: &PairBlocks,
-    load: &'a mut [Load],
+    mut load: &'a mut [Load],
     pairs: &'a [[u32; 2]],
     mut states: &'a mut [PairState],
     mut history: &'a mut [Vector],
+    walls: WallPart<'a>,
 ) -> Vec<BlockTask<'a>> {
-    let with_history = !history.is_empty();
+    let WallPart {
+        entries,
+        states: mut wall_states,
+        history: mut wall_history,
+    } = walls;
     let mut tasks = Vec::with_capacity(blocks.len());
-    for (b, particles, l) in block_loads(blocks, load) {
-        let range = blocks.block(b).1;
-        let (s, rest) = std::mem::take(&mut states).split_at_mut(range.len());
-        states = rest;
-        let h = if with_history {
-            let (h, rest) = std::mem::take(&mut history).split_at_mut(range.len());
-            history = rest;
-            h
-        } else {
-            &mut []
-        };
+    let mut wall_lo = 0;
+    for b in 0..blocks.len() {
+        let (particles, range) = blocks.block(b);
+        let wall_hi = entries.partition_point(|&[i, _]| (i as usize) < particles.end);
+        let n_walls = wall_hi - wall_lo;
         tasks.push(BlockTask {
+            block: b,
+            load: split_front(&mut load, particles.len()),
             particles,
-            load: l,
-            pairs: &pairs[range],
-            states: s,
-            history: h,
+            pairs: &pairs[range.clone()],
+            states: split_front(&mut states, range.len()),
+            history: split_front(&mut history, range.len()),
+            walls: WallPart {
+                entries: &entries[wall_lo..wall_hi],
+                states: split_front(&mut wall_states, n_walls),
+                history: split_front(&mut wall_history, n_walls),
+            },
         });
+        wall_lo = wall_hi;
     }
     tasks
 }
@@ -1263,15 +1431,17 @@ mod tests {
     }
 
     #[test]
-    fn blocked_and_one_block_forces_agree_to_round_off() {
+    fn blocked_and_one_block_forces_agree_bit_for_bit() {
         let dem = lattice(20);
         assert!(dem.list.len() >= BLOCKED_MIN_PAIRS, "{}", dem.list.len());
         let (mut blocked, mut single) = (dem.clone(), dem.clone());
         blocked.compute_blocked();
+        single.compute_wall_forces();
         single.compute_and_scatter();
         let blocks = blocked.list.blocks();
-        let crossing_contacts = (0..blocks.len())
-            .flat_map(|b| blocks.crossing_into(b))
+        assert!(blocks.len() >= 4, "{} blocks", blocks.len());
+        let crossing_contacts = blocks
+            .crossing()
             .filter(|&k| blocked.pair_state[k].overlap > 0.0)
             .count();
         assert!(
@@ -1283,25 +1453,18 @@ mod tests {
             wall_contacts.count() >= 400,
             "the whole bottom layer on the plane"
         );
-        let scale = single
-            .load
-            .iter()
-            .map(|l| l.force.norm())
-            .fold(0.0, f64::max);
-        let torque_scale = single
-            .load
-            .iter()
-            .map(|l| l.torque.norm())
-            .fold(0.0, f64::max);
-        assert!(scale > 0.0 && torque_scale > 0.0);
+        assert!(single.load.iter().any(|l| l.torque != Vector::zeros()));
         for (a, b) in blocked.load.iter().zip(&single.load) {
-            assert!((a.force - b.force).norm() <= 1e-12 * scale, "{a:?} {b:?}");
-            assert!(
-                (a.torque - b.torque).norm() <= 1e-12 * torque_scale,
-                "{a:?} {b:?}"
-            );
-            assert!((a.stiffness - b.stiffness).abs() <= 1e-12 * b.stiffness.max(1.0));
+            assert_eq!(a.force, b.force);
+            assert_eq!(a.torque, b.torque);
+            assert_eq!(a.stiffness.to_bits(), b.stiffness.to_bits());
         }
         assert_eq!(blocked.list.history, single.list.history);
+        for (a, b) in blocked.wall_state.iter().zip(&single.wall_state) {
+            assert_eq!(
+                (a.force, a.overlap.to_bits()),
+                (b.force, b.overlap.to_bits())
+            );
+        }
     }
 }
