@@ -50,6 +50,10 @@ pub struct BenchArgs {
     /// An oedometer run directory whose checkpoint the `checkpoint` case resumes.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// The `checkpoint` case on a run that has reached its `max_stress`: extend it to
+    /// this stress (MPa) first, so that its next level can be timed.
+    #[arg(long)]
+    pub max_stress_mpa: Option<f64>,
     /// The `checkpoint` case with these neighbour settings instead of the run's own, as
     /// a scenario's `neighbor` block, e.g. '{"skin_floor": 0.25, "skin_cap": 1}': two
     /// settings timed on one saved state.
@@ -159,7 +163,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let neighbor = args.neighbor.as_deref().map(crate::parse_neighbor);
             let neighbor = neighbor.transpose().context("--neighbor")?;
             for &t in &thread_counts {
-                let window = || checkpoint_window(dir, neighbor.as_ref(), args.steps, t);
+                let window = || {
+                    checkpoint_window(dir, neighbor.as_ref(), args.max_stress_mpa, args.steps, t)
+                };
                 let f = in_threads(Some(t), window)?;
                 print_figure(&f);
                 figures.push(f);
@@ -699,11 +705,15 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
 fn checkpoint_window(
     dir: &std::path::Path,
     neighbor: Option<&NeighborSpec>,
+    max_stress_mpa: Option<f64>,
     steps: u64,
     threads: usize,
 ) -> Result<Figure> {
     let mut run = rapier_crush::scene::OedometerRun::resume(dir)
         .with_context(|| format!("resuming {}", dir.display()))?;
+    if let Some(mpa) = max_stress_mpa {
+        run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
+    }
     if let Some(spec) = neighbor {
         run.set_config(spec.apply(*run.solver().config()));
     }
