@@ -737,3 +737,51 @@ fn an_early_pass_run_resumes_bit_for_bit_and_passes_between_min_interval_and_int
     );
     std::fs::remove_dir_all(&base).ok();
 }
+
+#[test]
+fn the_checkpoint_bench_times_the_level_after_a_finished_run() {
+    let dir = std::env::temp_dir().join(format!("crush-bench-ckpt-{}", std::process::id()));
+    let run_dir = crush_run_small_to_1_mpa(&dir, &[]);
+    let json = dir.join("bench.json");
+    let bench = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "bench".as_ref(),
+            "--cases".as_ref(),
+            "checkpoint".as_ref(),
+            "--checkpoint".as_ref(),
+            run_dir.as_os_str(),
+            "--threads".as_ref(),
+            "1".as_ref(),
+            "--steps".as_ref(),
+            "300".as_ref(),
+            "--json".as_ref(),
+            json.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        run_crush(&args)
+    };
+    let timed_steps = |out: std::process::Output| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        let figures: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        figures[0]["steps"].as_u64().unwrap()
+    };
+    assert_eq!(
+        timed_steps(bench(&[])),
+        0,
+        "a finished run has no next level"
+    );
+    assert_eq!(timed_steps(bench(&["--max-stress-mpa", "2"])), 300);
+    let out = bench(&["--max-stress-mpa", "0.5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--max-stress-mpa"),
+        "{err}"
+    );
+    // The bench times a copy in memory: the run directory is left as it was.
+    let run = OedometerRun::resume(&run_dir).unwrap();
+    assert_eq!(run.summary().stages.len(), 2);
+    assert!(run.summary().complete);
+    std::fs::remove_dir_all(&dir).ok();
+}
