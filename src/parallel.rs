@@ -107,6 +107,18 @@ fn chunk_range(c: usize, chunk: usize, n: usize) -> std::ops::Range<usize> {
 /// thread every step costs more than it saves.
 pub const CHEAP_CHUNK: usize = 8192;
 
+/// Threads of the pool the caller runs in: rayon's with the `parallel` feature, else 1.
+pub fn threads() -> usize {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::current_num_threads()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        1
+    }
+}
+
 /// Calls `f` on every task, on rayon's pool with the `parallel` feature. The tasks must
 /// write only what they own, so that the order in which they run changes nothing.
 pub fn for_each_task<T, F>(tasks: Vec<T>, f: F)

@@ -10,11 +10,12 @@
 //! then summed in ascending pair order, as one pass over the whole list would sum it,
 //! whatever the threads and the size of the blocks.
 
-/// Particles per block. The sums do not depend on it (see the module docs), only the
-/// speed: 1,024 makes three blocks of 2,600 particles for two threads, against one and
-/// a part with 2,048, and costs no more at 12,000 particles (`docs/benchmarks.md`);
-/// 512 was 12 % slower there on one thread, from the crossing pairs evaluated twice.
-pub const BLOCK_PARTICLES: usize = 1024;
+/// The fewest particles per block the force loop uses. The sums do not depend on the
+/// block size (see the module docs), only the speed: 1,024 makes three blocks of 2,600
+/// particles for two threads, against one and a part with 2,048, and costs no more at
+/// 12,000 particles (`docs/benchmarks.md`); 512 was 12 % slower there on one thread,
+/// from the crossing pairs evaluated twice.
+pub const MIN_BLOCK_PARTICLES: usize = 1024;
 
 /// The blocks of a pair list sorted by first particle.
 #[derive(Clone, Debug, Default)]
@@ -27,16 +28,19 @@ pub struct PairBlocks {
     /// The group of block b is `crossing[crossing_start[b]..crossing_start[b + 1]]`.
     crossing_start: Vec<usize>,
     n_particles: usize,
+    block_particles: usize,
 }
 
 impl PairBlocks {
-    /// The blocks of `pairs` (each (i, j) with i < j, sorted) over `n_particles`.
-    pub fn build(pairs: &[[u32; 2]], n_particles: usize) -> Self {
-        let n_blocks = n_particles.div_ceil(BLOCK_PARTICLES);
+    /// The blocks of `block_particles` particles (at least 1) of `pairs` (each (i, j)
+    /// with i < j, sorted) over `n_particles`.
+    pub fn build(pairs: &[[u32; 2]], n_particles: usize, block_particles: usize) -> Self {
+        let size = block_particles.max(1);
+        let n_blocks = n_particles.div_ceil(size);
         let pair_start = (0..=n_blocks)
-            .map(|b| pairs.partition_point(|&[i, _]| (i as usize) < b * BLOCK_PARTICLES))
+            .map(|b| pairs.partition_point(|&[i, _]| (i as usize) < b * size))
             .collect();
-        let block_of = |k: u32| pairs[k as usize].map(|x| x as usize / BLOCK_PARTICLES);
+        let block_of = |k: u32| pairs[k as usize].map(|x| x as usize / size);
         let mut crossing: Vec<u32> = (0..pairs.len() as u32)
             .filter(|&k| {
                 let [a, b] = block_of(k);
@@ -53,12 +57,16 @@ impl PairBlocks {
             crossing,
             crossing_start,
             n_particles,
+            block_particles: size,
         }
     }
 
-    /// Whether these are the blocks of a list of `n_pairs` pairs over `n_particles`.
-    pub fn matches(&self, n_pairs: usize, n_particles: usize) -> bool {
-        self.n_particles == n_particles && self.pair_start.last() == Some(&n_pairs)
+    /// Whether these are the blocks of `block_particles` particles of a list of
+    /// `n_pairs` pairs over `n_particles`.
+    pub fn matches(&self, n_pairs: usize, n_particles: usize, block_particles: usize) -> bool {
+        self.n_particles == n_particles
+            && self.block_particles == block_particles.max(1)
+            && self.pair_start.last() == Some(&n_pairs)
     }
 
     /// Number of blocks.
@@ -73,8 +81,8 @@ impl PairBlocks {
 
     /// Block b's particles and pairs, as index ranges.
     pub fn block(&self, b: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
-        let first = b * BLOCK_PARTICLES;
-        let particles = first..(first + BLOCK_PARTICLES).min(self.n_particles);
+        let first = b * self.block_particles;
+        let particles = first..(first + self.block_particles).min(self.n_particles);
         (particles, self.pair_start[b]..self.pair_start[b + 1])
     }
 
@@ -97,7 +105,7 @@ mod tests {
 
     #[test]
     fn every_pair_is_in_the_block_of_its_first_particle() {
-        let b = BLOCK_PARTICLES as u32;
+        let b = MIN_BLOCK_PARTICLES as u32;
         let pairs = [
             [0, 1],
             [0, b],
@@ -109,18 +117,17 @@ mod tests {
             [b + 3, 2 * b + 2],
             [2 * b, 2 * b + 1],
         ];
-        let blocks = PairBlocks::build(&pairs, 2 * BLOCK_PARTICLES + 5);
-        assert!(blocks.matches(pairs.len(), 2 * BLOCK_PARTICLES + 5));
+        let n = 2 * MIN_BLOCK_PARTICLES + 5;
+        let blocks = PairBlocks::build(&pairs, n, MIN_BLOCK_PARTICLES);
+        assert!(blocks.matches(pairs.len(), n, MIN_BLOCK_PARTICLES));
+        assert!(!blocks.matches(pairs.len(), n, 2 * MIN_BLOCK_PARTICLES));
         assert_eq!(blocks.len(), 3);
-        assert_eq!(blocks.block(0), (0..BLOCK_PARTICLES, 0..5));
+        assert_eq!(blocks.block(0), (0..MIN_BLOCK_PARTICLES, 0..5));
         assert_eq!(
             blocks.block(1),
-            (BLOCK_PARTICLES..2 * BLOCK_PARTICLES, 5..8)
+            (MIN_BLOCK_PARTICLES..2 * MIN_BLOCK_PARTICLES, 5..8)
         );
-        assert_eq!(
-            blocks.block(2),
-            (2 * BLOCK_PARTICLES..2 * BLOCK_PARTICLES + 5, 8..9)
-        );
+        assert_eq!(blocks.block(2), (2 * MIN_BLOCK_PARTICLES..n, 8..9));
         // Grouped by the block they reach into, in pair order within each group.
         let into = |b| blocks.crossing_into(b).map(|(_, k)| k).collect::<Vec<_>>();
         assert_eq!(into(0), Vec::<usize>::new());

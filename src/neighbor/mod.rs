@@ -8,7 +8,7 @@ pub mod hgrid;
 mod verlet;
 mod wall_list;
 
-pub use blocks::{PairBlocks, BLOCK_PARTICLES};
+pub use blocks::{PairBlocks, MIN_BLOCK_PARTICLES};
 pub use crowd::SkinCap;
 pub use hgrid::SearchStats;
 pub use verlet::PairList;

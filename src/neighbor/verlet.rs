@@ -91,10 +91,14 @@ impl PairList {
         self.blocks = PairBlocks::default();
     }
 
-    /// Makes the list's blocks (see [`PairBlocks`]) if the list has changed since.
-    pub fn update_blocks(&mut self, n_particles: usize) {
-        if !self.blocks.matches(self.pairs.len(), n_particles) {
-            self.blocks = PairBlocks::build(&self.pairs, n_particles);
+    /// Makes the list's blocks of `block_particles` particles (see [`PairBlocks`]) unless
+    /// they are already made for this list, particle count and size.
+    pub fn update_blocks(&mut self, n_particles: usize, block_particles: usize) {
+        if !self
+            .blocks
+            .matches(self.pairs.len(), n_particles, block_particles)
+        {
+            self.blocks = PairBlocks::build(&self.pairs, n_particles, block_particles);
         }
     }
 

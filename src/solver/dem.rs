@@ -13,8 +13,8 @@ use crate::contact_law::{hertz, local_damping, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairBlocks, PairList, SearchStats, SkinCap, WallList};
-use crate::parallel::{for_each_task, max_index, zip3_chunks, zip_chunks, CHEAP_CHUNK};
+use crate::neighbor::{PairBlocks, PairList, SearchStats, SkinCap, WallList, MIN_BLOCK_PARTICLES};
+use crate::parallel::{for_each_task, max_index, threads, zip3_chunks, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
 use serde::{Deserialize, Serialize};
@@ -28,6 +28,12 @@ const WALL_CHUNK: usize = 512;
 /// pairs (with blocks of 1,024 particles), the 17 MPa level from 2,533 grains ran 1.3
 /// times faster on two threads and no slower on one (`docs/benchmarks.md`).
 const BLOCKED_MIN_PAIRS: usize = 4096;
+/// Blocks per thread of the blocked force loop, when the blocks are larger than
+/// [`MIN_BLOCK_PARTICLES`]: enough for the threads to even out blocks of unequal work,
+/// few enough that the pairs evaluated twice (those crossing into a later block) stay
+/// few. At 20,000 grains on one thread, blocks of 1,024 ran at 0.88 of one loop's speed,
+/// blocks of 2,500 (four per thread of two) at 0.95 (`docs/benchmarks.md`).
+const BLOCKS_PER_THREAD: usize = 4;
 /// Particles per parallel work item of a kick or a drift.
 const PARTICLE_CHUNK: usize = 1024;
 /// Below this many particles a kick or a drift runs as one work item: each particle
@@ -703,8 +709,9 @@ impl DemSolver {
 
     /// Evaluates every contact force, then each particle's load and each wall's force.
     fn compute_forces(&mut self) {
-        if self.list.len() >= BLOCKED_MIN_PAIRS {
-            self.compute_blocked();
+        let size = block_particles(self.list.len(), self.particles.len(), threads());
+        if let Some(size) = size {
+            self.compute_blocked(size);
         } else {
             self.compute_wall_forces();
             self.compute_and_scatter();
@@ -740,7 +747,7 @@ impl DemSolver {
     /// so summed in exactly the order of one pass over all pairs and then all walls
     /// ([`Self::compute_and_scatter`]), bit for bit, whatever the threads or the size of
     /// the blocks.
-    fn compute_blocked(&mut self) {
+    fn compute_blocked(&mut self, block_particles: usize) {
         // The outputs are moved out for the loop so that the kernel can borrow the rest
         // of the solver (O(1), no copy).
         let mut states = std::mem::take(&mut self.pair_state);
@@ -749,7 +756,8 @@ impl DemSolver {
         let mut wall_history = std::mem::take(&mut self.walls_near.history);
         let mut load = std::mem::take(&mut self.load);
         load.resize(self.particles.len(), Load::default());
-        self.list.update_blocks(self.particles.len());
+        self.list
+            .update_blocks(self.particles.len(), block_particles);
         let blocks = self.list.blocks();
         let (pairs, g) = (&self.list.pairs, self.config.gravity);
         let crossing = CrossingPairs::before_step(blocks, pairs, &history);
@@ -896,6 +904,19 @@ fn work_item(n: usize, serial_below: usize, chunk: usize) -> usize {
     } else {
         chunk
     }
+}
+
+/// The particles per block of the blocked force loop over `n_pairs` candidate pairs and
+/// `n_particles` particles on `threads` threads, or `None` for the one-loop path: when
+/// one thread would run every block in turn, or the pairs are too few for fork–join to
+/// pay. Both paths, and every block size, give the same bits; this sets only the speed.
+fn block_particles(n_pairs: usize, n_particles: usize, threads: usize) -> Option<usize> {
+    let worth_splitting = threads > 1 && n_pairs >= BLOCKED_MIN_PAIRS;
+    worth_splitting.then(|| {
+        n_particles
+            .div_ceil(BLOCKS_PER_THREAD * threads)
+            .max(MIN_BLOCK_PARTICLES)
+    })
 }
 
 /// Resets the loads to the weight of each particle (true mass times gravity).
@@ -1434,37 +1455,50 @@ mod tests {
     fn blocked_and_one_block_forces_agree_bit_for_bit() {
         let dem = lattice(20);
         assert!(dem.list.len() >= BLOCKED_MIN_PAIRS, "{}", dem.list.len());
-        let (mut blocked, mut single) = (dem.clone(), dem.clone());
-        blocked.compute_blocked();
+        let mut single = dem.clone();
         single.compute_wall_forces();
         single.compute_and_scatter();
-        let blocks = blocked.list.blocks();
-        assert!(blocks.len() >= 4, "{} blocks", blocks.len());
-        let crossing_contacts = blocks
-            .crossing()
-            .filter(|&k| blocked.pair_state[k].overlap > 0.0)
-            .count();
-        assert!(
-            crossing_contacts > 100,
-            "{crossing_contacts} contacts cross blocks"
-        );
-        let wall_contacts = blocked.wall_state.iter().filter(|s| s.overlap > 0.0);
-        assert!(
-            wall_contacts.count() >= 400,
-            "the whole bottom layer on the plane"
-        );
         assert!(single.load.iter().any(|l| l.torque != Vector::zeros()));
-        for (a, b) in blocked.load.iter().zip(&single.load) {
-            assert_eq!(a.force, b.force);
-            assert_eq!(a.torque, b.torque);
-            assert_eq!(a.stiffness.to_bits(), b.stiffness.to_bits());
-        }
-        assert_eq!(blocked.list.history, single.list.history);
-        for (a, b) in blocked.wall_state.iter().zip(&single.wall_state) {
-            assert_eq!(
-                (a.force, a.overlap.to_bits()),
-                (b.force, b.overlap.to_bits())
+        // The smallest blocks, and blocks of a size that is no power of two.
+        for size in [MIN_BLOCK_PARTICLES, 2500] {
+            let mut blocked = dem.clone();
+            blocked.compute_blocked(size);
+            let blocks = blocked.list.blocks();
+            assert!(blocks.len() >= 4, "{} blocks of {size}", blocks.len());
+            let crossing_contacts = blocks
+                .crossing()
+                .filter(|&k| blocked.pair_state[k].overlap > 0.0)
+                .count();
+            assert!(
+                crossing_contacts > 100,
+                "{crossing_contacts} contacts cross blocks of {size}"
             );
+            let wall_contacts = blocked.wall_state.iter().filter(|s| s.overlap > 0.0);
+            assert!(
+                wall_contacts.count() >= 400,
+                "the whole bottom layer on the plane"
+            );
+            for (a, b) in blocked.load.iter().zip(&single.load) {
+                assert_eq!(a.force, b.force);
+                assert_eq!(a.torque, b.torque);
+                assert_eq!(a.stiffness.to_bits(), b.stiffness.to_bits());
+            }
+            assert_eq!(blocked.list.history, single.list.history);
+            for (a, b) in blocked.wall_state.iter().zip(&single.wall_state) {
+                assert_eq!(
+                    (a.force, a.overlap.to_bits()),
+                    (b.force, b.overlap.to_bits())
+                );
+            }
         }
+    }
+
+    #[test]
+    fn one_thread_or_few_pairs_take_the_one_loop_path() {
+        assert_eq!(block_particles(1_000_000, 20_000, 1), None);
+        assert_eq!(block_particles(BLOCKED_MIN_PAIRS - 1, 20_000, 2), None);
+        let at = |n_particles| block_particles(BLOCKED_MIN_PAIRS, n_particles, 2);
+        assert_eq!(at(2_533), Some(MIN_BLOCK_PARTICLES));
+        assert_eq!(at(20_000), Some(2_500));
     }
 }
