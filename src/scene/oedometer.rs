@@ -557,9 +557,10 @@ pub(super) fn write_rows(
 }
 
 /// The progress line of a level: σ, e, particle count and the estimated time left (s).
-/// The estimate is the mean wall time of the levels run so far times the levels left;
-/// since later levels hold more particles and meet larger bursts, it is a lower bound
-/// (seed 1 of the scaled file showed ~108 s left at 12 MPa, with 1,850 s to go).
+/// The caller's estimate is the mean wall time of the levels run so far times the
+/// levels left; later levels hold more particles and meet larger bursts, so it runs
+/// low once the grains start to break (seed 1 of the scaled file: ~108 s shown at
+/// 12 MPa, 1,850 s to go).
 pub(super) fn print_progress(stage: &Stage, left: f64) {
     eprintln!(
         "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}{}  {} passes, {}  elapsed {:.0} s, ~{:.0} s left",
