@@ -739,6 +739,37 @@ fn an_early_pass_run_resumes_bit_for_bit_and_passes_between_min_interval_and_int
 }
 
 #[test]
+fn the_bench_refuses_a_case_it_cannot_time() {
+    let missing = std::env::temp_dir().join(format!("no-packing-{}.txt", std::process::id()));
+    let refusals: [(&[&std::ffi::OsStr], &str); 3] = [
+        (
+            &["bench".as_ref(), "--cases".as_ref(), "oedo62".as_ref()],
+            "unknown case `oedo62`",
+        ),
+        (
+            &[
+                "bench".as_ref(),
+                "--cases".as_ref(),
+                "peer20k".as_ref(),
+                "--peer-packing".as_ref(),
+                missing.as_os_str(),
+            ],
+            "does not exist",
+        ),
+        (
+            &["bench".as_ref(), "--cases".as_ref(), "grid".as_ref()],
+            "needs --checkpoint",
+        ),
+    ];
+    for (args, reason) in refusals {
+        let out = run_crush(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded: {err}");
+        assert!(err.contains(reason), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn the_checkpoint_bench_times_the_level_after_a_finished_run() {
     let dir = std::env::temp_dir().join(format!("crush-bench-ckpt-{}", std::process::id()));
     let run_dir = crush_run_small_to_1_mpa(&dir, &[]);

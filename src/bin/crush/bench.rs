@@ -86,8 +86,45 @@ const QUARTZ: Material = Material {
 };
 const CYLINDER_RADIUS: f64 = 15e-3;
 
+/// Every case `--cases` accepts, in the order they run.
+const CASES: [&str; 8] = [
+    "oedo620",
+    "spike",
+    "poly20k",
+    "peer20k",
+    "variants2k",
+    "variants20k",
+    "grid",
+    "checkpoint",
+];
+
+/// Refuses a case list that would time nothing it names: an unknown case, the peers'
+/// case without its packing, or a checkpoint case without `--checkpoint`. Without
+/// `--cases`, cases whose input is missing are skipped with a message instead.
+fn check_cases(args: &BenchArgs) -> Result<()> {
+    for case in &args.cases {
+        if !CASES.contains(&case.as_str()) {
+            bail!(
+                "--cases: unknown case `{case}` (known: {})",
+                CASES.join(", ")
+            );
+        }
+        if case == "peer20k" && !args.peer_packing.exists() {
+            bail!(
+                "--cases peer20k: the packing {} does not exist (set --peer-packing)",
+                args.peer_packing.display()
+            );
+        }
+        if (case == "grid" || case == "checkpoint") && args.checkpoint.is_none() {
+            bail!("--cases {case}: needs --checkpoint DIR, the run directory to time");
+        }
+    }
+    Ok(())
+}
+
 /// Runs the benchmarks and prints a table.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    check_cases(args)?;
     let all = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -138,7 +175,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             }
         } else {
             eprintln!(
-                "peer20k: skipped, {} not found",
+                "peer20k: skipped, {} not found (set --peer-packing)",
                 args.peer_packing.display()
             );
         }
