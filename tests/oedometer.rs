@@ -744,7 +744,7 @@ fn the_bench_refuses_a_case_it_cannot_time() {
     let refusals: [(&[&std::ffi::OsStr], &str); 3] = [
         (
             &["bench".as_ref(), "--cases".as_ref(), "oedo62".as_ref()],
-            "unknown case `oedo62`",
+            "invalid value 'oedo62'",
         ),
         (
             &[

@@ -39,7 +39,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Which cases to run (default: all available).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
     pub cases: Vec<String>,
     /// The peers' 20k packing (x y z r per line).
     #[arg(long, default_value = "../shared/peers/common/packing20k.txt")]
@@ -98,17 +98,12 @@ const CASES: [&str; 8] = [
     "checkpoint",
 ];
 
-/// Refuses a case list that would time nothing it names: an unknown case, the peers'
-/// case without its packing, or a checkpoint case without `--checkpoint`. Without
-/// `--cases`, cases whose input is missing are skipped with a message instead.
+/// Refuses a case list that would time nothing it names (clap has refused unknown
+/// names): the peers' case without its packing, or a checkpoint case without
+/// `--checkpoint`. Without `--cases`, cases whose input is missing are skipped with a
+/// message instead.
 fn check_cases(args: &BenchArgs) -> Result<()> {
     for case in &args.cases {
-        if !CASES.contains(&case.as_str()) {
-            bail!(
-                "--cases: unknown case `{case}` (known: {})",
-                CASES.join(", ")
-            );
-        }
         if case == "peer20k" && !args.peer_packing.exists() {
             bail!(
                 "--cases peer20k: the packing {} does not exist (set --peer-packing)",
