@@ -319,6 +319,101 @@ fn a_run_interrupted_inside_a_level_resumes_inside_it() {
     std::fs::remove_dir_all(&reference.base).ok();
 }
 
+/// A run whose stop flag is set leaves the level it is loading at the end of the step,
+/// writes its checkpoint with the level in progress and says so; resumed from that file
+/// alone, it ends as the uninterrupted run did.
+#[test]
+fn a_run_stopped_on_its_flag_keeps_everything_and_resumes_bit_for_bit() {
+    use rapier_crush::scene::SceneError;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let reference = uninterrupted("resume-on-flag");
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+
+    // Three levels, then 3,001 steps into the fourth (past its first pass, between two
+    // of its 40-odd), then the flag as a signal handler would set it.
+    let mut first = prepare(&reference.s, &reference.setup);
+    first.stop_on(stop.clone());
+    first.run(&reference.split, Some(3), false).unwrap();
+    first.advance(3001).unwrap();
+    let passes = first.passes_in_progress().unwrap();
+    let steps = first.solver().steps();
+    stop.store(true, Ordering::Relaxed);
+    let err = first.run(&reference.split, None, false).unwrap_err();
+    assert!(
+        matches!(err, SceneError::Interrupted { levels: 3, passes: p, .. } if p == passes),
+        "{err}"
+    );
+    assert_eq!(first.solver().steps(), steps + 1, "it stops after one step");
+    drop(first);
+
+    let mut resumed = OedometerRun::resume(&reference.split).unwrap();
+    assert_eq!(resumed.summary().stages.len(), 3);
+    assert_eq!(resumed.passes_in_progress(), Some(passes));
+    assert_eq!(resumed.solver().steps(), steps + 1);
+    let continued = resumed.run(&reference.split, None, false).unwrap().clone();
+    assert_eq!(physics_of(continued), physics_of(reference.summary.clone()));
+    assert_ends_as(&reference, &resumed);
+    std::fs::remove_dir_all(&reference.base).ok();
+}
+
+/// `crush run` stopped by SIGINT inside a level exits with status 130 and the command
+/// that continues it; `crush resume` then continues inside that level to the end.
+#[cfg(unix)]
+#[test]
+fn crush_run_stopped_by_a_signal_says_how_to_resume_and_resumes() {
+    let base = std::env::temp_dir().join(format!("crush-signal-{}", std::process::id()));
+    std::fs::create_dir_all(&base).unwrap();
+    let file = base.join("small.json");
+    std::fs::write(&file, SMALL).unwrap();
+    let run_dir = base.join("run");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_crush"))
+        .args([
+            "run".as_ref(),
+            file.as_os_str(),
+            "--out".as_ref(),
+            run_dir.as_os_str(),
+        ])
+        .args(["--threads", "1"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Three of the four levels recorded: the signal falls inside the 2 MPa level, whose
+    // cascade of breakage is the longest part of the run.
+    let recorded = || {
+        std::fs::read_to_string(run_dir.join("compression.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1))
+    };
+    while recorded() < 3 {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted after 3 recorded levels"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("crush resume {}", run_dir.display())),
+        "{stderr}"
+    );
+
+    let resumed = crush(&["resume".as_ref(), run_dir.as_os_str()]);
+    let said = String::from_utf8_lossy(&resumed.stderr);
+    assert!(said.contains("after 3 recorded levels"), "{said}");
+    let summary = std::fs::read_to_string(run_dir.join("summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+    assert_eq!(summary["complete"], true);
+    assert_eq!(summary["stages"].as_array().unwrap().len(), 4);
+    std::fs::remove_dir_all(&base).ok();
+}
+
 #[test]
 fn a_level_advanced_step_by_step_follows_the_uninterrupted_one() {
     // `OedometerRun::advance` (used by `crush bench --checkpoint`) in one-step calls,

@@ -25,6 +25,20 @@ pub enum SceneError {
         /// Why not.
         reason: String,
     },
+    /// The run was asked to stop (see
+    /// [`OedometerRun::stop_on`](super::OedometerRun::stop_on)) and has written its
+    /// checkpoint, with the level it was loading in progress.
+    #[error(
+        "interrupted after {levels} recorded levels and {passes} breakage passes of the next; its checkpoint {checkpoint} holds everything computed, and resuming from it continues bit for bit"
+    )]
+    Interrupted {
+        /// The checkpoint written.
+        checkpoint: String,
+        /// Levels recorded before the stop.
+        levels: usize,
+        /// Breakage passes of the level in progress before the stop.
+        passes: u32,
+    },
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

@@ -12,6 +12,7 @@ use super::platen::PlatenServo;
 use crate::breakage::CrushingLayer;
 use crate::solver::DemSolver;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Steps between checks of finiteness and containment.
 const CHECK_INTERVAL: u64 = 2000;
@@ -22,7 +23,7 @@ pub(super) const PASSES_PER_REPORT: u32 = 10;
 
 /// When a level counts as held, and how it reports.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct LevelControl {
+pub(super) struct LevelControl<'a> {
     /// Relative stress error within which the level is reached.
     pub(super) tolerance: f64,
     /// Breakage passes after which the level is recorded anyway, as not settled.
@@ -36,6 +37,17 @@ pub(super) struct LevelControl {
     pub(super) pause_every: Option<u32>,
     /// Print a line every [`PASSES_PER_REPORT`] passes of a long level.
     pub(super) progress: bool,
+    /// Leave the loop part-way, as when the budget is spent, once this is set (by a
+    /// signal handler or another thread).
+    pub(super) stop: Option<&'a AtomicBool>,
+}
+
+impl LevelControl<'_> {
+    /// Whether the step budget `budget` is spent after `steps` steps, or a stop has
+    /// been asked for.
+    fn must_leave(&self, steps: u64) -> bool {
+        steps >= self.budget || self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
 }
 
 /// What a level in progress has counted so far. Its one home is the run (and so its
@@ -90,7 +102,7 @@ impl LevelProgress {
 pub(super) enum LevelOutcome {
     /// The level has ended (settled, halted or out of passes).
     Ended(Held),
-    /// The loop was left part-way (step budget or pause); the level goes on from its
+    /// The loop was left part-way (step budget, pause or stop); the level goes on from its
     /// [`LevelProgress`].
     Paused,
 }
@@ -107,12 +119,13 @@ pub(super) struct LevelCell<'a> {
 
 /// Drives the platen to `target` (Pa) and cycles until a breakage pass finds nothing to
 /// break while the stress is within tolerance and the platen is at rest, continuing
-/// the count in `level`. Leaves the loop part-way when the step budget is spent or a
-/// pause is due; each exit is at the end of a step, where the next call picks up.
+/// the count in `level`. Leaves the loop part-way when the step budget is spent, a
+/// pause is due or a stop is asked for; each exit is at the end of a step, where the
+/// next call picks up.
 pub(super) fn hold_level(
     cell: LevelCell<'_>,
     target: f64,
-    control: LevelControl,
+    control: LevelControl<'_>,
     level: &mut LevelProgress,
 ) -> Result<LevelOutcome, SceneError> {
     let LevelCell {
@@ -134,9 +147,9 @@ pub(super) fn hold_level(
             let buried = dem.check_contained().map_err(SceneError::Unstable)?;
             level.buried_in_walls = level.buried_in_walls.max(buried);
         }
-        // The budget is checked after a due pass has run, never instead of it, so that
-        // a level loaded in several calls follows the uninterrupted one.
-        let out_of_budget = dem.steps() - first_step >= control.budget;
+        // The budget (or a stop) is checked after a due pass has run, never instead of
+        // it, so that a level loaded in several calls follows the uninterrupted one.
+        let out_of_budget = control.must_leave(dem.steps() - first_step);
         // No pass ran: none was due, or an early pass waits for the packing to rest.
         let Some(broke) = layer.step(dem) else {
             if out_of_budget {

@@ -22,6 +22,8 @@ use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Seating stress of the platen after preparation, as a fraction of the first increment.
@@ -193,6 +195,10 @@ pub struct OedometerRun {
     /// The level being loaded, if one was left part-way (absent in version 3).
     #[serde(default)]
     level: Option<LevelProgress>,
+    /// The flag that asks [`Self::run`] to stop (see [`Self::stop_on`]); not part of
+    /// the checkpoint.
+    #[serde(skip)]
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl OedometerRun {
@@ -255,6 +261,7 @@ impl OedometerRun {
             },
             gradings: Vec::new(),
             level: None,
+            stop: None,
         })
     }
 
@@ -281,6 +288,15 @@ impl OedometerRun {
     /// was left part-way (by [`Self::advance`]); [`Self::resume`] continues from it.
     pub fn save(&self, dir: &Path) -> Result<(), SceneError> {
         crate::io::write_cbor(&dir.join(CHECKPOINT_FILE), self)
+    }
+
+    /// Makes [`Self::run`] watch `flag`: once it is set, by a signal handler or another
+    /// thread, the run leaves the level it is loading at the end of the current step,
+    /// writes its checkpoint with that level in progress (so that nothing computed is
+    /// lost) and returns [`SceneError::Interrupted`]. [`Self::resume`] then continues
+    /// bit for bit as if the run had never stopped.
+    pub fn stop_on(&mut self, flag: Arc<AtomicBool>) {
+        self.stop = Some(flag);
     }
 
     /// The breakage passes of the level in progress, if one was left part-way.
@@ -361,7 +377,8 @@ impl OedometerRun {
     /// the run directory's files and the checkpoint after each. `compression.csv` and
     /// `psd.csv` are rewritten from the recorded levels first, so that rows of a level
     /// that was interrupted before its checkpoint never survive. A run that has halted
-    /// on `loading.halt_size_ratio` loads nothing more. Returns the summary.
+    /// on `loading.halt_size_ratio` loads nothing more. Returns the summary, or
+    /// [`SceneError::Interrupted`] once the flag given to [`Self::stop_on`] is set.
     pub fn run(
         &mut self,
         dir: &Path,
@@ -387,6 +404,9 @@ impl OedometerRun {
                     LevelOutcome::Paused => {
                         self.summary.wall_time[1] = wall_now();
                         self.save(dir)?;
+                        if self.stop_requested() {
+                            return Err(self.interrupted(dir));
+                        }
                     }
                 }
             };
@@ -470,6 +490,7 @@ impl OedometerRun {
             .level
             .take()
             .unwrap_or_else(|| LevelProgress::start(&self.dem));
+        let stop = self.stop.clone();
         let outcome = hold_level(
             LevelCell {
                 dem: &mut self.dem,
@@ -486,6 +507,7 @@ impl OedometerRun {
                 budget,
                 pause_every: pause,
                 progress,
+                stop: stop.as_deref(),
             },
             &mut level,
         )?;
@@ -493,6 +515,22 @@ impl OedometerRun {
             self.level = Some(level);
         }
         Ok(outcome)
+    }
+
+    /// Whether the flag given to [`Self::stop_on`] is set.
+    fn stop_requested(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    /// The error of a run stopped on its flag, its checkpoint written into `dir`.
+    fn interrupted(&self, dir: &Path) -> SceneError {
+        SceneError::Interrupted {
+            checkpoint: dir.join(CHECKPOINT_FILE).display().to_string(),
+            levels: self.summary.stages.len(),
+            passes: self.passes_in_progress().unwrap_or(0),
+        }
     }
 
     /// Recreates the two tables with the rows of the levels recorded so far.

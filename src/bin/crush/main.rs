@@ -12,10 +12,16 @@ use rapier_crush::rapier::ContactMode;
 use rapier_crush::scenario::{Kind, NeighborSpec, Scenario, SolverKind};
 use rapier_crush::scene::{
     run_impact, run_impact_rapier, run_oedometer_rapier, run_single_particle,
-    run_single_particle_rapier, OedometerRun, OedometerSummary,
+    run_single_particle_rapier, OedometerRun, OedometerSummary, SceneError,
 };
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// The exit status of a run stopped by a signal after writing its checkpoint (128 +
+/// SIGINT, as a shell reports a Ctrl-C).
+const INTERRUPTED_STATUS: u8 = 130;
 
 #[derive(Parser)]
 #[command(
@@ -91,11 +97,53 @@ enum Command {
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if interrupted(&e) => {
+            eprintln!("stopped: {e:#}");
+            ExitCode::from(INTERRUPTED_STATUS)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// Whether `e` is a run that stopped on a signal with its checkpoint written.
+fn interrupted(e: &anyhow::Error) -> bool {
+    matches!(e.downcast_ref(), Some(SceneError::Interrupted { .. }))
+}
+
+/// Makes `run` stop cleanly on SIGINT, SIGTERM or SIGQUIT (a Ctrl-C, `kill`, a batch
+/// scheduler's time limit): it finishes the step it is in, writes its checkpoint and
+/// returns [`SceneError::Interrupted`]. A second such signal ends the process at once,
+/// for a run stuck in writing; the checkpoint of the last level or pause is then what
+/// remains.
+fn stop_on_signals(run: &mut OedometerRun) -> Result<()> {
+    use signal_hook::{consts::TERM_SIGNALS, flag};
+    let stop = Arc::new(AtomicBool::new(false));
+    for &signal in TERM_SIGNALS {
+        // Registered first, so that it sees the flag as the previous signal left it:
+        // the first signal only sets the flag, the second exits.
+        flag::register_conditional_shutdown(signal, INTERRUPTED_STATUS.into(), Arc::clone(&stop))
+            .context("installing the signal handlers")?;
+        flag::register(signal, Arc::clone(&stop)).context("installing the signal handlers")?;
+    }
+    run.stop_on(stop);
+    Ok(())
+}
+
+/// Adds to an interrupted run's error the command that continues it from `dir`.
+fn with_resume_hint<T>(result: Result<T>, dir: &Path) -> Result<T> {
+    result.map_err(|e| {
+        if interrupted(&e) {
+            e.context(format!(
+                "`crush resume {}` continues the run",
+                dir.display()
+            ))
+        } else {
+            e
+        }
+    })
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -122,7 +170,7 @@ fn run(cli: Cli) -> Result<()> {
             let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(s.name()));
             create_run_dir(&dir)?;
             write_scenario_as_run(&file, &s, &dir)?;
-            in_threads(threads, || run_scenario(&s, &dir))
+            with_resume_hint(in_threads(threads, || run_scenario(&s, &dir)), &dir)
                 .with_context(|| format!("running {}", file.display()))?;
             println!("results in {}", dir.display());
             Ok(())
@@ -161,7 +209,9 @@ fn run(cli: Cli) -> Result<()> {
                 dir.display(),
                 run.summary().stages.len()
             );
-            let summary = in_threads(threads, || Ok(run.run(&dir, None, true)?))
+            stop_on_signals(&mut run)?;
+            let summary = in_threads(threads, || Ok(run.run(&dir, None, true)?));
+            let summary = with_resume_hint(summary, &dir)
                 .with_context(|| format!("resuming {}", dir.display()))?;
             report_oedometer(summary);
             println!("results in {}", dir.display());
@@ -308,6 +358,7 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
                 )?);
             } else {
                 let mut run = OedometerRun::prepare(&setup, config, wall, seed, true)?;
+                stop_on_signals(&mut run)?;
                 report_oedometer(run.run(dir, None, true)?);
             }
         }
