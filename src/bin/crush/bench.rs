@@ -39,8 +39,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Which cases to run (default: all available).
-    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
-    pub cases: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub cases: Vec<Case>,
     /// The peers' 20k packing (x y z r per line).
     #[arg(long, default_value = "../shared/peers/common/packing20k.txt")]
     pub peer_packing: PathBuf,
@@ -86,32 +86,83 @@ const QUARTZ: Material = Material {
 };
 const CYLINDER_RADIUS: f64 = 15e-3;
 
-/// Every case `--cases` accepts, in the order they run.
-const CASES: [&str; 8] = [
-    "oedo620",
-    "spike",
-    "poly20k",
-    "peer20k",
-    "variants2k",
-    "variants20k",
-    "grid",
-    "checkpoint",
-];
+/// A case `--cases` accepts (see the module docs), named once, in [`Case::name`]: the
+/// bench asks for cases by variant, so a misspelt name cannot silently never run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Case {
+    /// 620 grains poured, compressed to 10 MPa and held.
+    Oedo620,
+    /// The pressure spike of one breakage at 5 MPa, and the cost of a pass.
+    Spike,
+    /// 20,000 polydisperse grains, walls fixed.
+    Poly20k,
+    /// The peers' 20,000-sphere packing under a servo platen.
+    Peer20k,
+    /// `dem` and the rapier variants on 2,000 settled grains.
+    Variants2k,
+    /// `dem` and the rapier variants on 20,000 settled grains.
+    Variants20k,
+    /// The pair search alone on a checkpoint's spheres.
+    Grid,
+    /// The next level of a run resumed from its checkpoint.
+    Checkpoint,
+}
+
+impl Case {
+    /// Every case, in the order they run.
+    const ALL: [Case; 8] = [
+        Case::Oedo620,
+        Case::Spike,
+        Case::Poly20k,
+        Case::Peer20k,
+        Case::Variants2k,
+        Case::Variants20k,
+        Case::Grid,
+        Case::Checkpoint,
+    ];
+
+    /// The name on the command line and in the figures.
+    fn name(self) -> &'static str {
+        match self {
+            Case::Oedo620 => "oedo620",
+            Case::Spike => "spike",
+            Case::Poly20k => "poly20k",
+            Case::Peer20k => "peer20k",
+            Case::Variants2k => "variants2k",
+            Case::Variants20k => "variants20k",
+            Case::Grid => "grid",
+            Case::Checkpoint => "checkpoint",
+        }
+    }
+}
+
+impl clap::ValueEnum for Case {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
 
 /// Refuses a case list that would time nothing it names (clap has refused unknown
 /// names): the peers' case without its packing, or a checkpoint case without
 /// `--checkpoint`. Without `--cases`, cases whose input is missing are skipped with a
 /// message instead.
 fn check_cases(args: &BenchArgs) -> Result<()> {
-    for case in &args.cases {
-        if case == "peer20k" && !args.peer_packing.exists() {
+    for &case in &args.cases {
+        if case == Case::Peer20k && !args.peer_packing.exists() {
             bail!(
                 "--cases peer20k: the packing {} does not exist (set --peer-packing)",
                 args.peer_packing.display()
             );
         }
-        if (case == "grid" || case == "checkpoint") && args.checkpoint.is_none() {
-            bail!("--cases {case}: needs --checkpoint DIR, the run directory to time");
+        if matches!(case, Case::Grid | Case::Checkpoint) && args.checkpoint.is_none() {
+            bail!(
+                "--cases {}: needs --checkpoint DIR, the run directory to time",
+                case.name()
+            );
         }
     }
     Ok(())
@@ -123,11 +174,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let all = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let wants = |c: &str| args.cases.is_empty() || args.cases.iter().any(|x| x == c);
+    let wants = |c: Case| args.cases.is_empty() || args.cases.contains(&c);
     let mut figures: Vec<Figure> = Vec::new();
     print_header();
     let thread_counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
-    if wants("oedo620") {
+    if wants(Case::Oedo620) {
         eprintln!("oedo620: pouring 620 grains (untimed)…");
         let poured = pour_620()?;
         for &t in &thread_counts {
@@ -137,20 +188,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             }
         }
     }
-    if wants("spike") {
+    if wants(Case::Spike) {
         eprintln!("spike: pouring and loading 620 grains to 5 MPa (untimed)…");
         let loaded = load_620_to(pour_620()?, 5e6)?;
         spike_table(&loaded)?;
         pass_cost(&loaded)?;
     }
-    if wants("poly20k") {
+    if wants(Case::Poly20k) {
         eprintln!("poly20k: radius expansion of 20,000 grains (untimed)…");
         let pack = expand_poly20k()?;
         for &t in &thread_counts {
             let f = in_threads(Some(t), || {
                 hold(
                     pack.clone(),
-                    "poly20k",
+                    Case::Poly20k.name(),
                     "dense pack, walls fixed",
                     args.steps,
                     t,
@@ -160,7 +211,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             figures.push(f);
         }
     }
-    if wants("peer20k") {
+    if wants(Case::Peer20k) {
         if args.peer_packing.exists() {
             let pack = peer_20k(&args.peer_packing)?;
             for &t in &thread_counts {
@@ -175,12 +226,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             );
         }
     }
-    for (name, n, dem_steps, rapier_steps) in [
-        ("variants2k", 2_000, 2_000, 500),
-        ("variants20k", 20_000, 1_000, 100),
+    for (case, n, dem_steps, rapier_steps) in [
+        (Case::Variants2k, 2_000, 2_000, 500),
+        (Case::Variants20k, 20_000, 1_000, 100),
     ] {
-        if wants(name) {
-            eprintln!("{name}: settling {n} grains in a box (untimed)…");
+        if wants(case) {
+            eprintln!("{}: settling {n} grains in a box (untimed)…", case.name());
             for f in in_threads(Some(1), || variants(n, dem_steps, rapier_steps))? {
                 print_figure(&f);
                 figures.push(f);
@@ -188,10 +239,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &args.checkpoint {
-        if wants("grid") {
+        if wants(Case::Grid) {
             grid_searches(dir, &thread_counts)?;
         }
-        if wants("checkpoint") {
+        if wants(Case::Checkpoint) {
             let neighbor = args.neighbor.as_deref().map(crate::parse_neighbor);
             let neighbor = neighbor.transpose().context("--neighbor")?;
             for &t in &thread_counts {
@@ -578,41 +629,54 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
     let platen = add_platen(&mut dem, 50e-6);
     dem.prepare();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
-    let compress = timed("oedo620", "servo 0.1→10 MPa", threads, &mut dem, |dem| {
-        for target in [0.1e6, 1e6, 5e6, 10e6] {
-            let mut converged = false;
-            for _ in 0..150 {
-                let z0 = platen_z(dem, platen);
-                for _ in 0..2000 {
-                    servo(dem, platen, target * area);
-                    dem.step();
+    let compress = timed(
+        Case::Oedo620.name(),
+        "servo 0.1→10 MPa",
+        threads,
+        &mut dem,
+        |dem| {
+            for target in [0.1e6, 1e6, 5e6, 10e6] {
+                let mut converged = false;
+                for _ in 0..150 {
+                    let z0 = platen_z(dem, platen);
+                    for _ in 0..2000 {
+                        servo(dem, platen, target * area);
+                        dem.step();
+                    }
+                    let sigma = dem.walls()[platen].force.z / area;
+                    if (sigma / target - 1.0).abs() < 0.005
+                        && (platen_z(dem, platen) - z0).abs() < 2e-8
+                    {
+                        converged = true;
+                        break;
+                    }
                 }
-                let sigma = dem.walls()[platen].force.z / area;
-                if (sigma / target - 1.0).abs() < 0.005 && (platen_z(dem, platen) - z0).abs() < 2e-8
-                {
-                    converged = true;
-                    break;
+                if !converged {
+                    bail!("oedo620: the servo did not settle at {target:.1e} Pa");
                 }
+                let h = platen_z(dem, platen);
+                let e = area * h / dem.particles().solid_volume() - 1.0;
+                eprintln!(
+                    "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
+                    dem.walls()[platen].force.z / area / 1e6
+                );
             }
-            if !converged {
-                bail!("oedo620: the servo did not settle at {target:.1e} Pa");
-            }
-            let h = platen_z(dem, platen);
-            let e = area * h / dem.particles().solid_volume() - 1.0;
-            eprintln!(
-                "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
-                dem.walls()[platen].force.z / area / 1e6
-            );
-        }
-        Ok(())
-    })?;
+            Ok(())
+        },
+    )?;
     dem.walls_mut()[platen].velocity = Vector::zeros();
-    let held = timed("oedo620", "hold at 10 MPa", threads, &mut dem, |dem| {
-        for _ in 0..20_000 {
-            dem.step();
-        }
-        Ok(())
-    })?;
+    let held = timed(
+        Case::Oedo620.name(),
+        "hold at 10 MPa",
+        threads,
+        &mut dem,
+        |dem| {
+            for _ in 0..20_000 {
+                dem.step();
+            }
+            Ok(())
+        },
+    )?;
     Ok(vec![compress, held])
 }
 
@@ -718,7 +782,7 @@ fn servo_window(mut dem: DemSolver, steps: u64, threads: usize) -> Result<Figure
     let platen = dem.walls().len() - 1;
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
     timed(
-        "peer20k",
+        Case::Peer20k.name(),
         "gravity bed + servo platen",
         threads,
         &mut dem,
