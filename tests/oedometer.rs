@@ -278,6 +278,11 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
         resumed.extend_to(0.5e6).is_err(),
         "a lower maximum is refused"
     );
+    resumed.extend_to(1.0e6).unwrap();
+    assert!(
+        resumed.summary().complete,
+        "its own maximum changes nothing"
+    );
     resumed
         .extend_to(reference.setup.loading.max_stress)
         .unwrap();

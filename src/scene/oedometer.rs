@@ -307,8 +307,9 @@ impl OedometerRun {
     /// Raises the run's maximum stress to `max_stress` (Pa), so that resuming a run
     /// that has reached its end loads it further: the levels above the old maximum
     /// follow, in the scenario's increments, as if the run had been set up with the
-    /// new maximum. A run that unloads cannot be extended (its recorded levels already
-    /// go back down), nor can the maximum be lowered.
+    /// new maximum; the run's own maximum again changes nothing. A run that unloads
+    /// cannot be extended (its recorded levels already go back down), nor can the
+    /// maximum be lowered.
     pub fn extend_to(&mut self, max_stress: f64) -> Result<(), SceneError> {
         let loading = &mut self.setup.loading;
         let refuse = |reason: String| SceneError::Extend {
@@ -324,9 +325,9 @@ impl OedometerRun {
                     .into(),
             ));
         }
-        if max_stress <= loading.max_stress {
+        if max_stress < loading.max_stress {
             return Err(refuse(format!(
-                "it must be above the run's max_stress of {} Pa",
+                "it must not be below the run's max_stress of {} Pa",
                 loading.max_stress
             )));
         }
