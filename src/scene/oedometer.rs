@@ -430,12 +430,11 @@ impl OedometerRun {
             if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
                 write_frame(&self.dem, &mut self.layer, dir, target)?;
             }
-            if progress {
-                let per_level = clock.elapsed().as_secs_f64() / (level + 1 - first) as f64;
-                print_progress(&stage, per_level * (all.len() - level - 1) as f64);
-            }
             self.gradings.push((stage.vertical_stress, passing));
             self.summary.stages.push(stage);
+            if progress {
+                print_progress(&self.summary.stages, all.len() - level - 1);
+            }
             self.summary.mass_error = (self.dem.particles().total_mass() / self.mass0 - 1.0).abs();
             self.summary.wall_time[1] = wall;
             self.summary.complete = level + 1 == all.len();
@@ -595,14 +594,52 @@ pub(super) fn write_rows(
     Ok(())
 }
 
-/// The progress line of a level: σ, e, particle count and the estimated time left (s).
-/// The caller's estimate is the mean wall time of the levels run so far times the
-/// levels left; later levels hold more particles and meet larger bursts, so it runs
-/// low once the grains start to break (seed 1 of the scaled file: ~108 s shown at
-/// 12 MPa, 1,850 s to go).
-pub(super) fn print_progress(stage: &Stage, left: f64) {
+/// Recorded levels whose wall times the estimate of the time left averages.
+const LEVELS_IN_ESTIMATE: usize = 10;
+
+/// The estimated wall time (s) to load `levels_left` more levels after the levels whose
+/// cumulative loading wall times (s) are `wall_times`: the mean wall time of the last
+/// [`LEVELS_IN_ESTIMATE`] levels (all, if fewer) times the levels left. Recent levels
+/// rather than all, because a level's cost grows with the particle count and with the
+/// bursts of breakage that come later; and recorded levels rather than this process's,
+/// so that a resumed run's estimate goes on from the uninterrupted one's. It still runs
+/// low while breakage speeds up, as no record says how large the next burst will be:
+/// on seed 1 of the scaled file, run to 30 MPa, it shows 188 s at 15 MPa and 501 s at
+/// 25 MPa, with 1,912 s and 909 s to go (the mean of all levels so far: 129 s, 226 s).
+pub(super) fn time_left(wall_times: &[f64], levels_left: usize) -> f64 {
+    let Some(&last) = wall_times.last() else {
+        return 0.0;
+    };
+    let n = wall_times.len().min(LEVELS_IN_ESTIMATE);
+    // The loading clock reads 0 before the first level.
+    let start = wall_times
+        .len()
+        .checked_sub(n + 1)
+        .map_or(0.0, |k| wall_times[k]);
+    (last - start) / n as f64 * levels_left as f64
+}
+
+/// A duration (s) as a person reads it: seconds below two minutes, minutes below two
+/// hours, hours above.
+pub(super) fn readable_duration(seconds: f64) -> String {
+    match seconds {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s => format!("{:.1} h", s / 3600.0),
+    }
+}
+
+/// The progress line of the last of the recorded `stages`: σ, e, particle count, the
+/// loading time so far and the estimated time left for `levels_left` more levels
+/// ([`time_left`]).
+pub(super) fn print_progress(stages: &[Stage], levels_left: usize) {
+    let Some(stage) = stages.last() else {
+        return;
+    };
+    let wall_times: Vec<f64> = stages.iter().map(|s| s.wall_time).collect();
+    let left = time_left(&wall_times, levels_left);
     eprintln!(
-        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}{}  {} passes, {}  elapsed {:.0} s, ~{:.0} s left",
+        "σ = {:7.3} MPa  e = {:.4}  N = {:6}  breakages = {:6}  dt = {:.2e} s  wall δ/r ≤ {:.2}{}  {} passes, {}  elapsed {:.0} s, ~{} left",
         stage.vertical_stress / 1e6,
         stage.voids_ratio,
         stage.particles,
@@ -616,7 +653,7 @@ pub(super) fn print_progress(stage: &Stage, left: f64) {
         stage.passes,
         if stage.converged { "settled" } else { "NOT settled" },
         stage.wall_time,
-        left
+        readable_duration(left)
     );
 }
 
@@ -933,5 +970,35 @@ pub(super) mod plots {
             }],
         )
         .write(&dir.join("same_size_contacts.svg"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{readable_duration, time_left, LEVELS_IN_ESTIMATE};
+
+    #[test]
+    fn the_time_left_follows_the_recent_levels() {
+        assert_eq!(time_left(&[], 5), 0.0);
+        // Three levels of 10, 20 and 30 s: 20 s a level.
+        assert_eq!(time_left(&[10.0, 30.0, 60.0], 2), 40.0);
+        // Twenty levels, the first ten of 1 s, the last ten of 100 s: only the last
+        // ten count.
+        let walls: Vec<f64> = (1..=20)
+            .scan(0.0, |t, k| {
+                *t += if k <= 10 { 1.0 } else { 100.0 };
+                Some(*t)
+            })
+            .collect();
+        assert_eq!(LEVELS_IN_ESTIMATE, 10);
+        assert_eq!(time_left(&walls, 3), 300.0);
+        assert_eq!(time_left(&walls, 0), 0.0);
+    }
+
+    #[test]
+    fn durations_read_in_seconds_minutes_or_hours() {
+        assert_eq!(readable_duration(59.4), "59 s");
+        assert_eq!(readable_duration(1800.0), "30 min");
+        assert_eq!(readable_duration(30_600.0), "8.5 h");
     }
 }

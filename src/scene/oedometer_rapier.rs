@@ -142,12 +142,11 @@ pub fn run_oedometer_rapier(
         let diameters: Vec<f64> = q.radius.iter().map(|r| 2.0 * r).collect();
         let passing = percent_passing(&diameters, &q.mass, &sieves);
         write_rows(&mut compression, &mut psd, &stage, &sieves, &passing)?;
-        if progress {
-            let per_level = wall / (level + 1) as f64;
-            print_progress(&stage, per_level * (all.len() - level - 1) as f64);
-        }
         gradings.push((stage.vertical_stress, passing));
         summary.stages.push(stage);
+        if progress {
+            print_progress(&summary.stages, all.len() - level - 1);
+        }
         summary.mass_error = (q.total_mass() / mass0 - 1.0).abs();
         summary.wall_time[1] = wall;
         summary.complete = level + 1 == all.len();
