@@ -629,54 +629,42 @@ fn compress_620(mut dem: DemSolver, threads: usize) -> Result<Vec<Figure>> {
     let platen = add_platen(&mut dem, 50e-6);
     dem.prepare();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
-    let compress = timed(
-        Case::Oedo620.name(),
-        "servo 0.1→10 MPa",
-        threads,
-        &mut dem,
-        |dem| {
-            for target in [0.1e6, 1e6, 5e6, 10e6] {
-                let mut converged = false;
-                for _ in 0..150 {
-                    let z0 = platen_z(dem, platen);
-                    for _ in 0..2000 {
-                        servo(dem, platen, target * area);
-                        dem.step();
-                    }
-                    let sigma = dem.walls()[platen].force.z / area;
-                    if (sigma / target - 1.0).abs() < 0.005
-                        && (platen_z(dem, platen) - z0).abs() < 2e-8
-                    {
-                        converged = true;
-                        break;
-                    }
+    let case = Case::Oedo620.name();
+    let compress = timed(case, "servo 0.1→10 MPa", threads, &mut dem, |dem| {
+        for target in [0.1e6, 1e6, 5e6, 10e6] {
+            let mut converged = false;
+            for _ in 0..150 {
+                let z0 = platen_z(dem, platen);
+                for _ in 0..2000 {
+                    servo(dem, platen, target * area);
+                    dem.step();
                 }
-                if !converged {
-                    bail!("oedo620: the servo did not settle at {target:.1e} Pa");
+                let sigma = dem.walls()[platen].force.z / area;
+                if (sigma / target - 1.0).abs() < 0.005 && (platen_z(dem, platen) - z0).abs() < 2e-8
+                {
+                    converged = true;
+                    break;
                 }
-                let h = platen_z(dem, platen);
-                let e = area * h / dem.particles().solid_volume() - 1.0;
-                eprintln!(
-                    "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
-                    dem.walls()[platen].force.z / area / 1e6
-                );
             }
-            Ok(())
-        },
-    )?;
+            if !converged {
+                bail!("oedo620: the servo did not settle at {target:.1e} Pa");
+            }
+            let h = platen_z(dem, platen);
+            let e = area * h / dem.particles().solid_volume() - 1.0;
+            eprintln!(
+                "  [{threads} thread(s)] σ = {:.3} MPa, e = {e:.4}",
+                dem.walls()[platen].force.z / area / 1e6
+            );
+        }
+        Ok(())
+    })?;
     dem.walls_mut()[platen].velocity = Vector::zeros();
-    let held = timed(
-        Case::Oedo620.name(),
-        "hold at 10 MPa",
-        threads,
-        &mut dem,
-        |dem| {
-            for _ in 0..20_000 {
-                dem.step();
-            }
-            Ok(())
-        },
-    )?;
+    let held = timed(case, "hold at 10 MPa", threads, &mut dem, |dem| {
+        for _ in 0..20_000 {
+            dem.step();
+        }
+        Ok(())
+    })?;
     Ok(vec![compress, held])
 }
 
