@@ -44,6 +44,11 @@ pub struct BenchArgs {
     /// The peers' 20k packing (x y z r per line).
     #[arg(long, default_value = "../shared/peers/common/packing20k.txt")]
     pub peer_packing: PathBuf,
+    /// Seed of the random insertion of the 620-grain cases (`oedo620`, `spike`): other
+    /// seeds give other random samples of the same workload, to set the voids ratios'
+    /// scatter beside the peers' samples.
+    #[arg(long, default_value_t = 32_452_867)]
+    pub pour_seed: u64,
     /// Steps of the timed window in the 20k cases.
     #[arg(long, default_value_t = 10_000)]
     pub steps: u64,
@@ -180,7 +185,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let thread_counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
     if wants(Case::Oedo620) {
         eprintln!("oedo620: pouring 620 grains (untimed)…");
-        let poured = pour_620()?;
+        let poured = pour_620(args.pour_seed)?;
         for &t in &thread_counts {
             for f in in_threads(Some(t), || compress_620(poured.clone(), t))? {
                 print_figure(&f);
@@ -190,7 +195,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     if wants(Case::Spike) {
         eprintln!("spike: pouring and loading 620 grains to 5 MPa (untimed)…");
-        let loaded = load_620_to(pour_620()?, 5e6)?;
+        let loaded = load_620_to(pour_620(args.pour_seed)?, 5e6)?;
         spike_table(&loaded)?;
         pass_cost(&loaded)?;
     }
@@ -361,14 +366,17 @@ fn oedometer_walls(dem: &mut DemSolver) {
     }));
 }
 
-/// The peers' protocol: random insertion, settling under 10 g until KE < 2e-9 J, then
+/// The peers' protocol: random insertion (`seed`), settling under 10 g until KE < 2e-9 J, then
 /// 10,000 steps at 1 g. Grains and walls share the quartz constants (walls elastic).
-fn pour_620() -> Result<DemSolver> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32452867);
+fn pour_620(seed: u64) -> Result<DemSolver> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    // The region of `in.oedo620`'s `fix insert/pack ... all_in yes`: whole spheres
+    // inside r ≤ 13.9 mm, 1.1 ≤ z ≤ 25.9 mm, so centres within r ≤ 12.9 mm and
+    // 2.1 ≤ z ≤ 24.9 mm (`insert_random` bounds whole spheres too).
     let region = CylinderRegion {
-        radius: 13.9e-3 + 1e-3,
-        z_min: 0.1e-3,
-        z_max: 26.9e-3,
+        radius: 13.9e-3,
+        z_min: 1.1e-3,
+        z_max: 25.9e-3,
     };
     let radii = vec![1e-3; 620];
     let x = insert_random(&radii, &region, &mut rng)?;
