@@ -46,8 +46,13 @@ impl LevelControl<'_> {
     /// Whether the step budget `budget` is spent after `steps` steps, or a stop has
     /// been asked for.
     fn must_leave(&self, steps: u64) -> bool {
-        steps >= self.budget || self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+        steps >= self.budget || stop_asked(self.stop)
     }
+}
+
+/// Whether a stop flag is given and set.
+pub(super) fn stop_asked(stop: Option<&AtomicBool>) -> bool {
+    stop.is_some_and(|s| s.load(Ordering::Relaxed))
 }
 
 /// What a level in progress has counted so far. Its one home is the run (and so its

@@ -4,7 +4,7 @@
 
 use super::error::SceneError;
 use super::level::{
-    hold_level, LevelCell, LevelControl, LevelOutcome, LevelProgress, PASSES_PER_REPORT,
+    hold_level, stop_asked, LevelCell, LevelControl, LevelOutcome, LevelProgress, PASSES_PER_REPORT,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
@@ -22,7 +22,7 @@ use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -490,7 +490,6 @@ impl OedometerRun {
             .level
             .take()
             .unwrap_or_else(|| LevelProgress::start(&self.dem));
-        let stop = self.stop.clone();
         let outcome = hold_level(
             LevelCell {
                 dem: &mut self.dem,
@@ -507,7 +506,7 @@ impl OedometerRun {
                 budget,
                 pause_every: pause,
                 progress,
-                stop: stop.as_deref(),
+                stop: self.stop.as_deref(),
             },
             &mut level,
         )?;
@@ -519,9 +518,7 @@ impl OedometerRun {
 
     /// Whether the flag given to [`Self::stop_on`] is set.
     fn stop_requested(&self) -> bool {
-        self.stop
-            .as_ref()
-            .is_some_and(|s| s.load(Ordering::Relaxed))
+        stop_asked(self.stop.as_deref())
     }
 
     /// The error of a run stopped on its flag, its checkpoint written into `dir`.
