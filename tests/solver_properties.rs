@@ -310,6 +310,95 @@ fn pair_lists_never_miss_a_contact_of_a_fast_particle() {
     );
 }
 
+/// The converging cloud with one particle in twenty shot through it at 30 m/s, over a
+/// rising floor with friction, relisting at most `limit` particles at a time instead
+/// of a list build (0: always builds) and with the spatial sort `sorted`.
+fn shot_cloud(limit: usize, sorted: bool) -> DemSolver {
+    let mut dem = cloud(13, 400);
+    let config = dem
+        .config()
+        .with_relist_limit(limit)
+        .with_spatial_sort(sorted);
+    dem.set_config(config);
+    dem.add_wall(
+        Wall::new(WallShape::Plane {
+            point: Vector::new(0.0, 0.0, -0.9e-3),
+            normal: Vector::z(),
+        })
+        .with_friction(0.3)
+        .with_velocity(Vector::new(0.0, 0.0, 2.0)),
+    );
+    for i in (0..400).step_by(20) {
+        let v = Vector::new(30.0, -20.0, 10.0) * if i % 40 == 0 { 1.0 } else { -1.0 };
+        dem.set_velocity(i, v);
+    }
+    dem
+}
+
+#[test]
+fn relisting_the_particles_that_used_their_skins_misses_no_contact() {
+    let relisted = builds_listing_every_contact(shot_cloud(8, true), "relist 8");
+    let built = builds_listing_every_contact(shot_cloud(0, true), "relist 0");
+    assert!(
+        relisted < built,
+        "{relisted} builds when relisting, {built} without"
+    );
+}
+
+#[test]
+fn relisting_changes_no_force_by_a_bit() {
+    // Kept in their order, the particles see the same touching pairs, in the same order,
+    // with the same histories, whether their lists are built again or relisted: apart
+    // candidates add nothing, so the two runs must agree to the last bit, walls and
+    // friction included.
+    let run = |limit: usize| {
+        let mut dem = shot_cloud(limit, false);
+        let mut floor_steps = 0;
+        for _ in 0..2000 {
+            dem.step();
+            floor_steps += usize::from(dem.walls()[0].force != Vector::zeros());
+        }
+        (dem, floor_steps)
+    };
+    let ((built, floor_steps), (relisted, _)) = (run(0), run(8));
+    assert!(
+        relisted.relists() > 100,
+        "{} relistings",
+        relisted.relists()
+    );
+    assert!(
+        floor_steps > 100,
+        "the floor must be hit ({floor_steps} steps)"
+    );
+    let (b, r) = (built.particles(), relisted.particles());
+    assert_eq!(b.position, r.position);
+    assert_eq!(b.velocity, r.velocity);
+    assert_eq!(b.angular_velocity, r.angular_velocity);
+}
+
+#[test]
+fn a_saved_solver_that_relists_goes_on_as_the_one_that_was_not_saved() {
+    // The references, skins and skin rule a relisting leaves are part of the saved
+    // state: a solver saved and loaded mid-run relists as the one that goes on.
+    let mut dem = shot_cloud(8, true);
+    for _ in 0..1000 {
+        dem.step();
+    }
+    let mut saved = Vec::new();
+    ciborium::into_writer(&dem, &mut saved).expect("saving");
+    let mut loaded: DemSolver = ciborium::from_reader(saved.as_slice()).expect("loading");
+    for _ in 0..1000 {
+        dem.step();
+        loaded.step();
+    }
+    assert!(dem.relists() > 50, "{} relistings", dem.relists());
+    assert_eq!(dem.relists(), loaded.relists());
+    assert_eq!(dem.neighbor_stats(), loaded.neighbor_stats());
+    let (a, b) = (dem.particles(), loaded.particles());
+    assert_eq!(a.position, b.position);
+    assert_eq!(a.velocity, b.velocity);
+}
+
 /// The step the unaltered cloud's grains would set: the fine-sprinkled clouds keep it,
 /// so that their fines (with the grains' mass) stay stable and both runs of a test
 /// take the same steps.

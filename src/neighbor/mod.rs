@@ -5,12 +5,14 @@
 mod blocks;
 mod crowd;
 pub mod hgrid;
+mod skin;
 mod verlet;
 mod wall_list;
 
 pub use blocks::{PairBlocks, MIN_BLOCK_PARTICLES};
 pub use crowd::SkinCap;
 pub use hgrid::SearchStats;
+pub use skin::{SkinRule, MAX_SKIN_GROWTH};
 pub use verlet::PairList;
 pub use wall_list::WallList;
 

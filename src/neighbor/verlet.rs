@@ -8,8 +8,12 @@
 use super::hgrid::{self, SearchStats};
 use super::PairBlocks;
 use crate::math::Vector;
-use crate::parallel::{any_index, CHEAP_CHUNK};
+use crate::parallel::{any_index, map_chunks, CHEAP_CHUNK};
 use serde::{Deserialize, Serialize};
+
+/// References scanned per work item when a few particles are relisted: each costs a
+/// distance test per relisted particle, a few ns.
+const RELIST_CHUNK: usize = 16_384;
 
 /// Candidate contact pairs and their tangential history.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -26,6 +30,9 @@ pub struct PairList {
     skin: Vec<f64>,
     stats: SearchStats,
     builds: usize,
+    /// Relistings of a few particles since the list was made ([`Self::relist`]).
+    #[serde(default)]
+    relists: usize,
     /// The list cut into blocks, made on first use after a build (derived data: not
     /// saved, remade after a resume).
     #[serde(skip)]
@@ -91,6 +98,131 @@ impl PairList {
         self.blocks = PairBlocks::default();
     }
 
+    /// Relists the particles in `moved` (ascending, distinct), each from where it is now:
+    /// its reference becomes its present position `position[k]` and radius `radius[k]`,
+    /// its skin becomes `skin(k)` (m), and its pairs are found again against every other
+    /// particle's reference, while every other pair is kept as it is, in place. The pairs
+    /// that persist keep their history when `with_history`.
+    ///
+    /// The list so stays what a build gives for each particle's own reference: (i, j)
+    /// is listed when |x⁰_i − x⁰_j| < r⁰_i + s_i + r⁰_j + s_j. That is all the exactness
+    /// argument of the module asks, since a particle still within its skin of x⁰ and
+    /// one within its skin of its new x⁰ cannot touch unlisted. So when one fragment in
+    /// flight has used its skin, the step costs a scan of the references and one pass
+    /// over the list instead of a grid search of every particle (at the 43 MPa cascade
+    /// of the scaled silica run, one particle had forced 86 of 120 builds, and at most
+    /// 32 had forced 119).
+    pub fn relist(
+        &mut self,
+        moved: &[usize],
+        position: &[Vector],
+        radius: &[f64],
+        id: &[u64],
+        skin: impl Fn(usize) -> f64,
+        with_history: bool,
+    ) {
+        let mut is_moved = vec![false; self.reference.len()];
+        for &k in moved {
+            is_moved[k] = true;
+            self.reference[k] = position[k];
+            self.reference_radius[k] = radius[k];
+            self.skin[k] = skin(k);
+        }
+        let found = self.pairs_of(moved, &is_moved);
+        if !with_history {
+            self.history.clear();
+        } else if self.history.len() != self.pairs.len() {
+            self.history.resize(self.pairs.len(), Vector::zeros());
+        }
+        let fresh = self.drop_lost_pairs(&found, &is_moved, with_history);
+        let key_of = |[i, j]: [u32; 2]| {
+            let (a, b) = (id[i as usize], id[j as usize]);
+            (a.min(b), a.max(b))
+        };
+        self.insert_sorted(&fresh, key_of, with_history);
+        self.relists += 1;
+        self.blocks = PairBlocks::default();
+    }
+
+    /// The pairs of the particles in `moved` at their references, each once, sorted: one
+    /// pass over the references for all of them, so that the store is read once, in
+    /// chunks in parallel (the sort makes the result the same for any thread count).
+    fn pairs_of(&self, moved: &[usize], is_moved: &[bool]) -> Vec<[u32; 2]> {
+        let (x, r, s) = (&self.reference, &self.reference_radius, &self.skin);
+        let centres: Vec<(usize, Vector, f64)> =
+            moved.iter().map(|&k| (k, x[k], r[k] + s[k])).collect();
+        let parts = map_chunks(x.len(), RELIST_CHUNK, |range| {
+            let mut found = Vec::new();
+            for j in range {
+                let (xj, aj) = (x[j], r[j] + s[j]);
+                for &(k, xk, ak) in &centres {
+                    let a = ak + aj;
+                    // A pair of two moved particles is found from its first one only.
+                    let counted = j != k && (!is_moved[j] || k < j);
+                    if (xj - xk).norm_squared() < a * a && counted {
+                        found.push([k.min(j) as u32, k.max(j) as u32]);
+                    }
+                }
+            }
+            found
+        });
+        let mut found = parts.concat();
+        found.sort_unstable();
+        found
+    }
+
+    /// Removes the pairs of moved particles that are not in `found` (sorted), moving the
+    /// pairs between them in blocks, and returns the found pairs that were not listed.
+    fn drop_lost_pairs(
+        &mut self,
+        found: &[[u32; 2]],
+        is_moved: &[bool],
+        with_history: bool,
+    ) -> Vec<[u32; 2]> {
+        let mut fresh = Vec::new();
+        let mut lost = Vec::new();
+        let mut next = found.iter().copied().peekable();
+        for (k, &pair) in self.pairs.iter().enumerate() {
+            let [i, j] = pair.map(|x| x as usize);
+            if !(is_moved[i] || is_moved[j]) {
+                continue;
+            }
+            while let Some(f) = next.next_if(|&f| f < pair) {
+                fresh.push(f);
+            }
+            if next.next_if_eq(&pair).is_none() {
+                lost.push(k);
+            }
+        }
+        fresh.extend(next);
+        remove_at(&mut self.pairs, &lost);
+        remove_at(&mut self.keys, &lost);
+        if with_history {
+            remove_at(&mut self.history, &lost);
+        }
+        fresh
+    }
+
+    /// Inserts `fresh` (sorted, none listed) into the sorted list with no history, moving
+    /// the pairs between insertion points in blocks, from the back.
+    fn insert_sorted(
+        &mut self,
+        fresh: &[[u32; 2]],
+        key_of: impl Fn([u32; 2]) -> (u64, u64),
+        with_history: bool,
+    ) {
+        let at: Vec<usize> = fresh
+            .iter()
+            .map(|f| self.pairs.partition_point(|p| p < f))
+            .collect();
+        let keys: Vec<(u64, u64)> = fresh.iter().map(|&f| key_of(f)).collect();
+        insert_at(&mut self.pairs, &at, fresh);
+        insert_at(&mut self.keys, &at, &keys);
+        if with_history {
+            insert_at(&mut self.history, &at, &vec![Vector::zeros(); fresh.len()]);
+        }
+    }
+
     /// Makes the list's blocks of `block_particles` particles (see [`PairBlocks`]) unless
     /// they are already made for this list, particle count and size.
     pub fn update_blocks(&mut self, n_particles: usize, block_particles: usize) {
@@ -122,8 +254,120 @@ impl PairList {
         self.stats
     }
 
+    /// Each particle's skin (m) as of the last build.
+    pub fn skins(&self) -> &[f64] {
+        &self.skin
+    }
+
     /// How many times the list has been built.
     pub fn builds(&self) -> usize {
         self.builds
+    }
+
+    /// How many times a few particles have been relisted instead ([`Self::relist`]).
+    pub fn relists(&self) -> usize {
+        self.relists
+    }
+}
+
+/// Removes the items at `at` (ascending, distinct) from `v`, keeping the order.
+fn remove_at<T: Copy>(v: &mut Vec<T>, at: &[usize]) {
+    let mut kept = at.first().copied().unwrap_or(v.len());
+    for (n, &k) in at.iter().enumerate() {
+        let end = at.get(n + 1).copied().unwrap_or(v.len());
+        v.copy_within(k + 1..end, kept);
+        kept += end - k - 1;
+    }
+    v.truncate(kept);
+}
+
+/// Inserts the `items` so that each lands before the item now at its `at` (ascending),
+/// moving every item at most once.
+fn insert_at<T: Copy + Default>(v: &mut Vec<T>, at: &[usize], items: &[T]) {
+    let old = v.len();
+    v.resize(old + at.len(), T::default());
+    let mut end = old;
+    for (n, (&k, &item)) in at.iter().zip(items).enumerate().rev() {
+        v.copy_within(k..end, k + n + 1);
+        v[k + n] = item;
+        end = k;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use std::collections::HashMap;
+
+    /// Every pair within the sum of its search radii at the given references.
+    fn expected(x: &[Vector], r: &[f64], s: &[f64]) -> Vec<[u32; 2]> {
+        let mut v = Vec::new();
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                if (x[i] - x[j]).norm() < r[i] + s[i] + r[j] + s[j] {
+                    v.push([i as u32, j as u32]);
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn relisting_gives_the_list_a_build_gives_at_the_same_references() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 400;
+        let mut x: Vec<Vector> = (0..n)
+            .map(|_| Vector::new(rng.random(), rng.random(), rng.random()) * 0.01)
+            .collect();
+        let r: Vec<f64> = (0..n).map(|_| 2e-4 + 6e-4 * rng.random::<f64>()).collect();
+        let mut s: Vec<f64> = r.iter().map(|r| 0.1 * r).collect();
+        let id: Vec<u64> = (0..n as u64).map(|k| 1000 + 7 * k).collect();
+        let mut list = PairList::default();
+        list.rebuild(&x, &r, &id, &s, true);
+        // A distinct history on every pair, to follow it through the relistings.
+        let mut history: HashMap<[u32; 2], Vector> = HashMap::new();
+        for (k, (&pair, h)) in list.pairs.iter().zip(&mut list.history).enumerate() {
+            *h = Vector::new(k as f64 + 1.0, 0.0, 0.0);
+            history.insert(pair, *h);
+        }
+        let mut relisted = 0;
+        for _ in 0..40 {
+            // A particle and some of its listed partners, so that pairs of two moved
+            // particles are relisted too.
+            let k = rng.random_range(0..n as u32);
+            let mut moved: Vec<usize> = list
+                .pairs
+                .iter()
+                .filter(|p| p.contains(&k))
+                .flat_map(|p| p.map(|i| i as usize))
+                .take(6)
+                .collect();
+            moved.push(k as usize);
+            moved.sort_unstable();
+            moved.dedup();
+            for &m in &moved {
+                let step = Vector::new(rng.random(), rng.random(), rng.random());
+                x[m] += (step - Vector::repeat(0.5)) * 2e-3;
+                s[m] = 0.3 * r[m] * rng.random::<f64>();
+            }
+            list.relist(&moved, &x, &r, &id, |m| s[m], true);
+            relisted += moved.len();
+            assert_eq!(list.pairs, expected(&x, &r, &s));
+            for (k, &[i, j]) in list.pairs.iter().enumerate() {
+                let (a, b) = (id[i as usize], id[j as usize]);
+                assert_eq!(list.keys[k], (a.min(b), a.max(b)));
+                let kept = history.get(&[i, j]).copied().unwrap_or_else(Vector::zeros);
+                assert_eq!(list.history[k], kept, "history of ({i}, {j})");
+            }
+            history = list
+                .pairs
+                .iter()
+                .copied()
+                .zip(list.history.iter().copied())
+                .collect();
+        }
+        assert!(relisted > 100 && list.relists() == 40);
+        assert_eq!(list.history.len(), list.pairs.len());
     }
 }

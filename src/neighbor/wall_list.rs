@@ -72,6 +72,63 @@ impl WallList {
         self.wall_skin = wall_skin;
     }
 
+    /// Finds the candidates of the particles in `moved` (ascending, distinct) again from
+    /// their present positions, keeping every other particle's, with the history of the
+    /// candidates that persist. The walls have moved by some d_w ≤ `wall_skin` since the
+    /// build and may move up to `wall_skin` from their build positions before one is
+    /// stale, so a moved particle is listed for wall w when its gap is below
+    /// s_i + `wall_skin` + d_w: still exact, as in [`Self::rebuild`]. History is kept
+    /// when `with_history`.
+    pub fn relist(
+        &mut self,
+        moved: &[usize],
+        particles: &ParticleStore,
+        skin: &[f64],
+        walls: &[Wall],
+        with_history: bool,
+    ) {
+        let drift: Vec<f64> = walls
+            .iter()
+            .zip(&self.origin)
+            .map(|(w, o)| (w.shape.origin() - o).norm())
+            .collect();
+        let (position, radius, id) = (&particles.position, &particles.radius, &particles.id);
+        self.history.resize(
+            if with_history { self.entries.len() } else { 0 },
+            Vector::zeros(),
+        );
+        for &i in moved {
+            let old = self.range_of(i);
+            let near: Vec<u32> = (0..walls.len() as u32)
+                .filter(|&w| {
+                    let reach = skin[i] + self.wall_skin + drift[w as usize];
+                    walls[w as usize]
+                        .shape
+                        .touch(&position[i], radius[i])
+                        .is_some_and(|t| t.overlap > -reach)
+                })
+                .collect();
+            if with_history {
+                let kept: Vec<Vector> = near
+                    .iter()
+                    .map(|&w| {
+                        let c = old.clone().find(|&c| self.entries[c][1] == w);
+                        c.map_or_else(Vector::zeros, |c| self.history[c])
+                    })
+                    .collect();
+                self.history.splice(old.clone(), kept);
+            }
+            self.keys
+                .splice(old.clone(), near.iter().map(|&w| (id[i], w)));
+            self.entries
+                .splice(old.clone(), near.iter().map(|&w| [i as u32, w]));
+            let grown = near.len() as i64 - old.len() as i64;
+            for start in &mut self.start[i + 1..] {
+                *start = (*start as i64 + grown) as u32;
+            }
+        }
+    }
+
     /// The candidate indices of particle `i`.
     #[inline]
     pub fn range_of(&self, i: usize) -> std::ops::Range<usize> {
@@ -86,5 +143,45 @@ impl WallList {
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::Material;
+    use crate::particles::Sphere;
+    use crate::walls::WallShape;
+
+    #[test]
+    fn a_relisted_particle_is_listed_for_a_wall_that_may_still_come_back() {
+        // The floor has moved down by d since the build, within its skin w. It may yet
+        // rise to w above its build position, d + w from where it is, while the particle
+        // falls by its skin s: a particle relisted at a gap of s + w + d/2 can still
+        // touch it before anything is stale, so it must be listed.
+        let (r, s, w, d) = (1e-3, 1e-4, 5e-5, 4e-5);
+        let materials = [Material::new(28e9, 0.25, 2650.0)];
+        let mut p = ParticleStore::new();
+        p.push(
+            Sphere::at_rest(Vector::new(0.0, 0.0, r + 1e-3), r, 0),
+            &materials,
+        );
+        let mut walls = vec![Wall::new(WallShape::Plane {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        })];
+        let mut list = WallList::default();
+        list.rebuild(&p, &[s], w, &walls, false);
+        assert!(list.is_empty());
+        walls[0].shape.translate(&Vector::new(0.0, 0.0, -d));
+        p.position[0].z = -d + r + s + w + 0.5 * d;
+        list.relist(&[0], &p, &[s], &walls, false);
+        assert!(!list.is_stale(&walls));
+        assert_eq!(list.entries, vec![[0, 0]]);
+        assert_eq!(list.range_of(0), 0..1);
+        // Relisted from far off again, it leaves the list.
+        p.position[0].z = 1e-2;
+        list.relist(&[0], &p, &[s], &walls, false);
+        assert!(list.is_empty() && list.range_of(0).is_empty());
     }
 }

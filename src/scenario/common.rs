@@ -76,6 +76,16 @@ pub struct NeighborSpec {
     /// fine (`DemConfig::skin_cap_crowd`).
     #[serde(default)]
     pub skin_cap_crowd: usize,
+    /// Most particles relisted on their own, instead of a build of every list, when
+    /// they have used their skins; 0 (default) always builds (`DemConfig::relist_limit`).
+    /// Left out of a written block when 0, so that blocks written before it existed
+    /// read back the same.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub relist_limit: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl NeighborSpec {
@@ -105,6 +115,7 @@ impl NeighborSpec {
             .with_skin_floor(self.skin_floor)
             .with_skin_cap(self.skin_cap)
             .with_skin_cap_crowd(self.skin_cap_crowd)
+            .with_relist_limit(self.relist_limit)
     }
 }
 

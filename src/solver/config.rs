@@ -74,6 +74,16 @@ pub struct DemConfig {
     /// neighbours. 0 (default) caps every fine.
     #[serde(default)]
     pub skin_cap_crowd: usize,
+    /// Most particles that may be relisted on their own when they have used their skins:
+    /// if no more have (and no wall has moved past its skin), only their pairs are found
+    /// again, each from where it is now, and every other pair is kept
+    /// (`neighbor::PairList::relist`); otherwise, or with 0, every list is built again.
+    /// In a cascade one fragment in flight otherwise forces a build of every list every
+    /// few steps. Only the lists change, never a contact, but relisting instead of a
+    /// build leaves the particles' order as it was, so runs with and without it part by
+    /// round-off. Default 0.
+    #[serde(default)]
+    pub relist_limit: usize,
     /// Fragment release time (s): the force between two fragments of the same parent
     /// ramps from 0 to its full value over this time after the breakage, which spreads
     /// out the pressure spike of their initial overlap. 0 (default) releases at once, as
@@ -104,6 +114,7 @@ impl Default for DemConfig {
             skin_floor: 0.0,
             skin_cap: 0.0,
             skin_cap_crowd: 0,
+            relist_limit: 0,
             fragment_release_time: 0.0,
             energy_capped_release: false,
             spatial_sort: true,
@@ -179,6 +190,11 @@ impl DemConfig {
     /// Sets the fines about a fine above which the skin cap applies (0: to every fine).
     pub fn with_skin_cap_crowd(mut self, fines: usize) -> Self {
         self.skin_cap_crowd = fines;
+        self
+    }
+    /// Sets the most particles relisted on their own instead of a list build (0: off).
+    pub fn with_relist_limit(mut self, particles: usize) -> Self {
+        self.relist_limit = particles;
         self
     }
 }

@@ -13,7 +13,9 @@ use crate::contact_law::{hertz, local_damping, ContactLaw, ContactPair};
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::material::{effective_mass, effective_radius, EffectiveModuli, Material};
 use crate::math::Vector;
-use crate::neighbor::{PairBlocks, PairList, SearchStats, SkinCap, WallList, MIN_BLOCK_PARTICLES};
+use crate::neighbor::{
+    PairBlocks, PairList, SearchStats, SkinCap, SkinRule, WallList, MIN_BLOCK_PARTICLES,
+};
 use crate::parallel::{for_each_task, max_index, threads, zip3_chunks, zip_chunks, CHEAP_CHUNK};
 use crate::particles::{ParticleStore, Sphere};
 use crate::walls::Wall;
@@ -44,9 +46,6 @@ const PARTICLE_CHUNK: usize = 1024;
 const SERIAL_BELOW: usize = 4096;
 /// The same for wall candidates, each as dear as a contact.
 const WALL_SERIAL_BELOW: usize = 1024;
-/// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
-/// in flight would list more candidates than the rebuilds it saves.
-const MAX_SKIN_GROWTH: f64 = 10.0;
 
 /// The result of the last force evaluation for one candidate pair.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
@@ -132,6 +131,10 @@ pub struct DemSolver {
     /// Particles whose inertia was raised for their contacts' stiffness, counted each time.
     #[serde(default)]
     inertia_raises: u64,
+    /// The skin rule of the last list build, for the particles relisted since; `None`
+    /// before the first build (and in an older checkpoint, which then builds first).
+    #[serde(default)]
+    skin_rule: Option<SkinRule>,
 }
 
 /// The stability limit without contacts (s), also what an older checkpoint starts from:
@@ -168,6 +171,7 @@ impl DemSolver {
             time_step_reductions: 0,
             stability_limit: f64::INFINITY,
             inertia_raises: 0,
+            skin_rule: None,
         }
     }
 
@@ -262,6 +266,12 @@ impl DemSolver {
     /// Statistics of the last neighbour search, and the number of list builds so far.
     pub fn neighbor_stats(&self) -> (SearchStats, usize) {
         (self.list.search_stats(), self.list.builds())
+    }
+
+    /// How many times a few particles have been relisted instead of a list build
+    /// (`DemConfig::relist_limit`).
+    pub fn relists(&self) -> usize {
+        self.list.relists()
     }
 
     /// Number of candidate pairs in the Verlet list.
@@ -372,7 +382,7 @@ impl DemSolver {
         }
         self.time += dt;
         if used_skin || self.walls_near.is_stale(&self.walls) {
-            self.rebuild_lists();
+            self.refresh_lists();
         }
         self.compute_forces();
         // The second half kick reads every load and inertia anyway, so it measures the
@@ -599,6 +609,69 @@ impl DemSolver {
         });
     }
 
+    /// Brings the lists up to date after some particle has used its skin or a wall its
+    /// own: by relisting only the particles that used their skins when they are few
+    /// (`DemConfig::relist_limit`) and no wall is stale, by a build otherwise.
+    fn refresh_lists(&mut self) {
+        let p = &self.particles;
+        let limit = self.config.relist_limit;
+        let rule = self.skin_rule.filter(|_| {
+            limit > 0 && self.list.tracks(p.len()) && !self.walls_near.is_stale(&self.walls)
+        });
+        let moved = rule.map(|rule| {
+            let moved: Vec<usize> = (0..p.len())
+                .filter(|&i| self.list.has_used_skin(i, &p.position[i], p.radius[i]))
+                .take(limit + 1)
+                .collect();
+            (rule, moved)
+        });
+        match moved {
+            Some((rule, moved)) if moved.len() <= limit => self.relist(&moved, &rule),
+            _ => self.rebuild_lists(),
+        }
+    }
+
+    /// Relists the particles in `moved` (ascending) from where they are now, with the
+    /// skins `rule` gives them, keeping every other candidate ([`PairList::relist`],
+    /// [`WallList::relist`]). The skin cap applies to each relisted fine, crowded or
+    /// not: one particle does not show whether it is in a crowd, and a thin skin costs
+    /// a relisting, not a build.
+    fn relist(&mut self, moved: &[usize], rule: &SkinRule) {
+        let p = &self.particles;
+        let cap = self.config.skin_cap;
+        let skin = |k: usize| {
+            let s = rule.skin(p.radius[k], &p.velocity[k]);
+            if cap > 0.0 {
+                s.min(cap * p.radius[k])
+            } else {
+                s
+            }
+        };
+        let with_history = self.config.particle_friction > 0.0;
+        self.list
+            .relist(moved, &p.position, &p.radius, &p.id, skin, with_history);
+        let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
+        self.walls_near
+            .relist(moved, p, self.list.skins(), &self.walls, wall_history);
+        // Each state is rewritten by the next force evaluation (`PairContext::update`
+        // sets a listed pair's state whatever it held), so the states need only the
+        // lists' lengths, without the cost of clearing them.
+        self.pair_state
+            .resize(self.list.len(), PairState::default());
+        self.wall_state
+            .resize(self.walls_near.len(), WallState::default());
+    }
+
+    /// The last force evaluations, for lists just made or changed: none yet.
+    fn reset_states(&mut self) {
+        self.pair_state.clear();
+        self.pair_state
+            .resize(self.list.len(), PairState::default());
+        self.wall_state.clear();
+        self.wall_state
+            .resize(self.walls_near.len(), WallState::default());
+    }
+
     fn rebuild_lists(&mut self) {
         if self.config.spatial_sort {
             let order = morton_order(&self.particles);
@@ -619,15 +692,17 @@ impl DemSolver {
             let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
             (0.0, 2.0 * r_min)
         };
-        let reach = self.config.skin_steps * self.dt;
+        let rule = SkinRule {
+            fraction: self.config.skin_fraction,
+            lo,
+            hi,
+            reach: self.config.skin_steps * self.dt,
+        };
         let mut skin: Vec<f64> = p
             .radius
             .iter()
             .zip(&p.velocity)
-            .map(|(&r, v)| {
-                let base = self.config.skin_fraction * r.max(lo).min(hi);
-                (v.norm() * reach).max(base).min(MAX_SKIN_GROWTH * base)
-            })
+            .map(|(&r, v)| rule.skin(r, v))
             .collect();
         // Any wall skin keeps the wall lists exact (a particle is listed within its own
         // skin plus the wall's); it is taken before the cap, so that capped fines do not
@@ -641,15 +716,11 @@ impl DemSolver {
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .rebuild(&p.position, &p.radius, &p.id, &skin, with_history);
-        self.pair_state.clear();
-        self.pair_state
-            .resize(self.list.len(), PairState::default());
         let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
         self.walls_near
             .rebuild(p, &skin, wall_skin, &self.walls, wall_history);
-        self.wall_state.clear();
-        self.wall_state
-            .resize(self.walls_near.len(), WallState::default());
+        self.skin_rule = Some(rule);
+        self.reset_states();
     }
 
     /// Half kick: v += (h / m) F, ω += (h / I) T, with PFC local damping if enabled.

@@ -810,15 +810,18 @@ fn checkpoint_window(
         run.set_config(spec.apply(*run.solver().config()));
     }
     let start_counts = (run.solver().steps(), run.solver().neighbor_stats().1);
+    let start_relists = run.solver().relists();
     let start = Instant::now();
     let (_, passes) = run.advance(steps)?;
     let wall_s = start.elapsed().as_secs_f64();
     let phase = format!("next level of {}", dir.display());
     let f = figure("ckpt", &phase, threads, run.solver(), start_counts, wall_s);
     eprintln!(
-        "  checkpoint: {} steps, {passes} breakage passes, a list build every {:.1} steps",
+        "  checkpoint: {} steps, {passes} breakage passes, a list build every {:.1} steps, \
+         {} relistings of a few particles",
         f.steps,
-        f.steps as f64 / f.list_builds.max(1) as f64
+        f.steps as f64 / f.list_builds.max(1) as f64,
+        run.solver().relists() - start_relists
     );
     Ok(f)
 }
