@@ -48,9 +48,19 @@ impl SkinCap {
             self.crowded(&fines, position, skin)
         };
         for &i in &crowded {
-            skin[i] = self.factor * radius[i];
+            skin[i] = self.capped(radius[i], skin[i]);
         }
         crowded.len()
+    }
+
+    /// The skin `s` (m) of a particle of radius `r` (m) with the cap applied to it, as
+    /// to a crowded fine: at most `factor` × r, unchanged without a cap.
+    pub fn capped(&self, r: f64, s: f64) -> f64 {
+        if self.factor > 0.0 {
+            s.min(self.factor * r)
+        } else {
+            s
+        }
     }
 
     /// The fines with more than `crowd` fines (themselves included) in their

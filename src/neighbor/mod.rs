@@ -12,7 +12,7 @@ mod wall_list;
 pub use blocks::{PairBlocks, MIN_BLOCK_PARTICLES};
 pub use crowd::SkinCap;
 pub use hgrid::SearchStats;
-pub use skin::{SkinRule, MAX_SKIN_GROWTH};
+pub(crate) use skin::SkinRule;
 pub use verlet::PairList;
 pub use wall_list::WallList;
 

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Largest skin of a fast particle, as a multiple of its base skin: wider, a fragment
 /// in flight would list more candidates than the rebuilds it saves.
-pub const MAX_SKIN_GROWTH: f64 = 10.0;
+const MAX_SKIN_GROWTH: f64 = 10.0;
 
 /// The skin rule of one list build (see `DemConfig::skin_fraction`, `skin_steps` and
 /// `skin_floor`): s = clamp(|v| × `reach`, b, 10 b) with the base skin

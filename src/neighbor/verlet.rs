@@ -254,7 +254,7 @@ impl PairList {
         self.stats
     }
 
-    /// Each particle's skin (m) as of the last build.
+    /// Each particle's skin (m) as of its last listing (a build or a relisting).
     pub fn skins(&self) -> &[f64] {
         &self.skin
     }

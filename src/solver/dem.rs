@@ -613,21 +613,33 @@ impl DemSolver {
     /// own: by relisting only the particles that used their skins when they are few
     /// (`DemConfig::relist_limit`) and no wall is stale, by a build otherwise.
     fn refresh_lists(&mut self) {
-        let p = &self.particles;
-        let limit = self.config.relist_limit;
-        let rule = self.skin_rule.filter(|_| {
-            limit > 0 && self.list.tracks(p.len()) && !self.walls_near.is_stale(&self.walls)
-        });
-        let moved = rule.map(|rule| {
-            let moved: Vec<usize> = (0..p.len())
-                .filter(|&i| self.list.has_used_skin(i, &p.position[i], p.radius[i]))
-                .take(limit + 1)
-                .collect();
-            (rule, moved)
-        });
-        match moved {
-            Some((rule, moved)) if moved.len() <= limit => self.relist(&moved, &rule),
-            _ => self.rebuild_lists(),
+        match self.few_moved() {
+            Some((moved, rule)) => self.relist(&moved, &rule),
+            None => self.rebuild_lists(),
+        }
+    }
+
+    /// The particles that have used their skins (ascending) and the last build's skin
+    /// rule, if relisting them may stand in for a build: relisting is on, no more than
+    /// `relist_limit` have, the particle set is the one listed and no wall is stale.
+    fn few_moved(&self) -> Option<(Vec<usize>, SkinRule)> {
+        let (p, limit) = (&self.particles, self.config.relist_limit);
+        let rule = self.skin_rule?;
+        if limit == 0 || !self.list.tracks(p.len()) || self.walls_near.is_stale(&self.walls) {
+            return None;
+        }
+        let moved: Vec<usize> = (0..p.len())
+            .filter(|&i| self.list.has_used_skin(i, &p.position[i], p.radius[i]))
+            .take(limit + 1)
+            .collect();
+        (moved.len() <= limit).then_some((moved, rule))
+    }
+
+    /// The skin cap of the configuration (`DemConfig::skin_cap`, `skin_cap_crowd`).
+    fn skin_cap(&self) -> SkinCap {
+        SkinCap {
+            factor: self.config.skin_cap,
+            crowd: self.config.skin_cap_crowd,
         }
     }
 
@@ -637,37 +649,32 @@ impl DemSolver {
     /// not: one particle does not show whether it is in a crowd, and a thin skin costs
     /// a relisting, not a build.
     fn relist(&mut self, moved: &[usize], rule: &SkinRule) {
-        let p = &self.particles;
-        let cap = self.config.skin_cap;
-        let skin = |k: usize| {
-            let s = rule.skin(p.radius[k], &p.velocity[k]);
-            if cap > 0.0 {
-                s.min(cap * p.radius[k])
-            } else {
-                s
-            }
-        };
+        let (p, cap) = (&self.particles, self.skin_cap());
+        let skin = |k: usize| cap.capped(p.radius[k], rule.skin(p.radius[k], &p.velocity[k]));
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .relist(moved, &p.position, &p.radius, &p.id, skin, with_history);
         let wall_history = self.walls.iter().any(|w| w.friction > 0.0);
         self.walls_near
             .relist(moved, p, self.list.skins(), &self.walls, wall_history);
-        // Each state is rewritten by the next force evaluation (`PairContext::update`
-        // sets a listed pair's state whatever it held), so the states need only the
-        // lists' lengths, without the cost of clearing them.
-        self.pair_state
-            .resize(self.list.len(), PairState::default());
-        self.wall_state
-            .resize(self.walls_near.len(), WallState::default());
+        // Each state is rewritten by the force evaluation that follows in the same step
+        // (`PairContext::update` sets a listed pair's state whatever it held), so the
+        // states need only the lists' lengths, without the cost of clearing them.
+        self.fit_states();
     }
 
-    /// The last force evaluations, for lists just made or changed: none yet.
+    /// The last force evaluations, for lists just built (and read, perhaps, before the
+    /// next step): none yet.
     fn reset_states(&mut self) {
         self.pair_state.clear();
+        self.wall_state.clear();
+        self.fit_states();
+    }
+
+    /// One state for each listed pair and wall candidate.
+    fn fit_states(&mut self) {
         self.pair_state
             .resize(self.list.len(), PairState::default());
-        self.wall_state.clear();
         self.wall_state
             .resize(self.walls_near.len(), WallState::default());
     }
@@ -708,11 +715,7 @@ impl DemSolver {
         // skin plus the wall's); it is taken before the cap, so that capped fines do not
         // make the moving platen rebuild every list every few steps.
         let wall_skin = skin.iter().copied().fold(f64::INFINITY, f64::min);
-        let cap = SkinCap {
-            factor: self.config.skin_cap,
-            crowd: self.config.skin_cap_crowd,
-        };
-        cap.apply(&p.position, &p.radius, &mut skin);
+        self.skin_cap().apply(&p.position, &p.radius, &mut skin);
         let with_history = self.config.particle_friction > 0.0;
         self.list
             .rebuild(&p.position, &p.radius, &p.id, &skin, with_history);
