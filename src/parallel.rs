@@ -207,18 +207,3 @@ where
         (0..n.div_ceil(chunk)).map(|c| f(range(c))).collect()
     }
 }
-
-/// Sorts `v`, in parallel above `serial_below` items. The items must be distinct, so
-/// that the sorted order, and with it every later sum, is the same for any thread count.
-pub fn sort_distinct<T: Ord + Send>(v: &mut [T], serial_below: usize) {
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        if v.len() >= serial_below {
-            v.par_sort_unstable();
-            return;
-        }
-    }
-    let _ = serial_below;
-    v.sort_unstable();
-}

@@ -3,13 +3,13 @@
 //!
 //! Level L has cubic cells of edge c_L = c₀ 2^L; each sphere lives in the finest level
 //! whose cells are at least its search diameter. A sphere looks for partners in its own
-//! level (27 cells) and in every coarser level (a box one coarse cell wide), so small
-//! spheres never scan the crowd of other small spheres around a large one, and large
-//! spheres never scan fine cells.
+//! level (half of the 27 cells around it) and in every coarser level (a box one coarse
+//! cell wide), so small spheres never scan the crowd of other small spheres around a
+//! large one, and large spheres never scan fine cells.
 
 use super::KeyHasher;
 use crate::math::Vector;
-use crate::parallel::{map_chunks, sort_distinct};
+use crate::parallel::map_chunks;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::hash::BuildHasherDefault;
@@ -22,6 +22,9 @@ struct Level {
     /// Largest search radius stored in this level (m).
     max_radius: f64,
     members: Vec<u32>,
+    /// Centre and search radius of each member, in member order, so that a cell's
+    /// candidates are read from consecutive memory.
+    points: Vec<(Vector, f64)>,
     cells: CellMap,
 }
 
@@ -59,9 +62,6 @@ pub(super) fn cell_of(x: f64, cell: f64) -> i64 {
 /// a thread, few enough that two threads share a burst's 20,000 particles evenly.
 const QUERY_CHUNK: usize = 2048;
 
-/// Pairs per parallel sort below which one thread sorts.
-const SORT_SERIAL_BELOW: usize = 32_768;
-
 /// Finds every pair (i, j), i < j, with |x_i − x_j| < a_i + a_j, where `a` are search
 /// radii (m). Pairs are appended to `out` sorted by (i, j). `max_levels` limits the
 /// hierarchy (1 gives a single-level grid with cells of twice the largest radius).
@@ -85,14 +85,33 @@ pub fn find_pairs(
         levels: grid.levels.len(),
         ..Default::default()
     };
-    out.reserve(parts.iter().map(|(pairs, _)| pairs.len()).sum());
-    for (pairs, tested) in parts {
-        out.extend_from_slice(&pairs);
-        stats.tested += tested;
-    }
-    sort_distinct(out, SORT_SERIAL_BELOW);
+    stats.tested = parts.iter().map(|(_, tested)| tested).sum();
+    sort_by_particle(n, &parts, out);
     stats.found = out.len();
     stats
+}
+
+/// Writes the pairs of `parts` into `out` sorted by (i, j): counted into one range per
+/// first particle i, then each range (a particle's few partners) sorted by j. O(pairs),
+/// where a comparison sort of them all took a tenth of the search.
+fn sort_by_particle(n: usize, parts: &[(Vec<[u32; 2]>, usize)], out: &mut Vec<[u32; 2]>) {
+    let mut start = vec![0u32; n + 1];
+    for &[i, _] in parts.iter().flat_map(|(pairs, _)| pairs) {
+        start[i as usize + 1] += 1;
+    }
+    for k in 1..=n {
+        start[k] += start[k - 1];
+    }
+    out.resize(start[n] as usize, [0, 0]);
+    let mut next = start.clone();
+    for &pair in parts.iter().flat_map(|(pairs, _)| pairs) {
+        let slot = &mut next[pair[0] as usize];
+        out[*slot as usize] = pair;
+        *slot += 1;
+    }
+    for w in start.windows(2) {
+        out[w[0] as usize..w[1] as usize].sort_unstable();
+    }
 }
 
 /// The levels of the grid over one set of spheres.
@@ -127,6 +146,7 @@ impl<'a> Grid<'a> {
                 cell: c0 * 2f64.powi(l as i32),
                 max_radius: 0.0,
                 members: Vec::new(),
+                points: Vec::new(),
                 cells: CellMap::default(),
             })
             .collect();
@@ -139,7 +159,7 @@ impl<'a> Grid<'a> {
         }
         let mut keyed: Vec<(u64, u32)> = Vec::new();
         for level in &mut levels {
-            level.fill_cells(position, &mut keyed);
+            level.fill_cells(position, search_radius, &mut keyed);
         }
         Grid {
             position,
@@ -152,40 +172,19 @@ impl<'a> Grid<'a> {
     /// The pairs found from the spheres of `range` (each pair is found from exactly one
     /// of its spheres), in the order found, and the number of candidates tested.
     fn query(&self, range: std::ops::Range<usize>) -> (Vec<[u32; 2]>, usize) {
-        let (position, search_radius) = (self.position, self.search_radius);
         let mut found = Vec::new();
         let mut tested = 0;
         for i in range {
-            let (xi, ai) = (position[i], search_radius[i]);
             let own = self.level_index[i];
             for (l, level) in self.levels.iter().enumerate().skip(own) {
-                if level.members.is_empty() {
-                    continue;
-                }
-                let same_level = l == own;
-                let reach = ai + level.max_radius;
-                let c = level.cell;
-                let lo = xi.map(|x| cell_of(x - reach, c));
-                let hi = xi.map(|x| cell_of(x + reach, c));
-                for ix in lo.x..=hi.x {
-                    for iy in lo.y..=hi.y {
-                        for iz in lo.z..=hi.z {
-                            let Some(&(s, e)) = level.cells.get(&key(ix, iy, iz)) else {
-                                continue;
-                            };
-                            for &j in &level.members[s as usize..e as usize] {
-                                let j = j as usize;
-                                if same_level && j <= i {
-                                    continue;
-                                }
-                                tested += 1;
-                                let r = ai + search_radius[j];
-                                if (position[j] - xi).norm_squared() < r * r {
-                                    found.push([i.min(j) as u32, i.max(j) as u32]);
-                                }
-                            }
-                        }
-                    }
+                if !level.members.is_empty() {
+                    tested += level.query(
+                        i,
+                        self.position[i],
+                        self.search_radius[i],
+                        l == own,
+                        &mut found,
+                    );
                 }
             }
         }
@@ -194,9 +193,71 @@ impl<'a> Grid<'a> {
 }
 
 impl Level {
+    /// Appends to `found` the pairs of sphere `i` (centre `xi`, search radius `ai`) with
+    /// the members of this level, and returns the number of members tested.
+    ///
+    /// The search covers the cells within the reach ai + a_max of the level. In the
+    /// sphere's own level only the half of them from its own cell on (lexicographically)
+    /// are searched, and in its own cell only members of higher index: two overlapping
+    /// spheres of one level each lie within the other's reach, so the pair is found from
+    /// the one whose cell comes first, and only from it. That halves the own level's
+    /// cells and so took a tenth off the search at the 43 MPa cascade (53,857 spheres).
+    #[inline]
+    fn query(
+        &self,
+        i: usize,
+        xi: Vector,
+        ai: f64,
+        own_level: bool,
+        found: &mut Vec<[u32; 2]>,
+    ) -> usize {
+        let reach = ai + self.max_radius;
+        let c = self.cell;
+        let lo = xi.map(|x| cell_of(x - reach, c));
+        let hi = xi.map(|x| cell_of(x + reach, c));
+        let home = xi.map(|x| cell_of(x, c));
+        let mut tested = 0;
+        let x0 = if own_level { home.x } else { lo.x };
+        for ix in x0..=hi.x {
+            let y0 = if own_level && ix == home.x {
+                home.y
+            } else {
+                lo.y
+            };
+            for iy in y0..=hi.y {
+                let home_row = own_level && ix == home.x && iy == home.y;
+                let z0 = if home_row { home.z } else { lo.z };
+                for iz in z0..=hi.z {
+                    let Some(&(s, e)) = self.cells.get(&key(ix, iy, iz)) else {
+                        continue;
+                    };
+                    let (s, e) = (s as usize, e as usize);
+                    let home_cell = home_row && iz == home.z;
+                    for (&j, &(xj, aj)) in self.members[s..e].iter().zip(&self.points[s..e]) {
+                        let j = j as usize;
+                        if home_cell && j <= i {
+                            continue;
+                        }
+                        tested += 1;
+                        let r = ai + aj;
+                        if (xj - xi).norm_squared() < r * r {
+                            found.push([i.min(j) as u32, i.max(j) as u32]);
+                        }
+                    }
+                }
+            }
+        }
+        tested
+    }
+
     /// Sorts the level's members by cell and records each occupied cell's range.
     /// `keyed` is scratch space.
-    fn fill_cells(&mut self, position: &[Vector], keyed: &mut Vec<(u64, u32)>) {
+    fn fill_cells(
+        &mut self,
+        position: &[Vector],
+        search_radius: &[f64],
+        keyed: &mut Vec<(u64, u32)>,
+    ) {
         let c = self.cell;
         keyed.clear();
         keyed.extend(self.members.iter().map(|&i| {
@@ -208,6 +269,12 @@ impl Level {
         for (slot, &(_, i)) in self.members.iter_mut().zip(keyed.iter()) {
             *slot = i;
         }
+        self.points.clear();
+        self.points.extend(
+            self.members
+                .iter()
+                .map(|&i| (position[i as usize], search_radius[i as usize])),
+        );
         let mut start = 0;
         while start < keyed.len() {
             let kk = keyed[start].0;

@@ -50,12 +50,16 @@ fn carry_history<K: Hash + Eq + Copy>(
     old: &[Vector],
     new_keys: &[K],
 ) -> Vec<Vector> {
-    let kept: HashMap<K, Vector, BuildHasherDefault<KeyHasher>> = old_keys
-        .iter()
-        .zip(old)
-        .filter(|(_, h)| h.norm_squared() > 0.0)
-        .map(|(k, h)| (*k, *h))
-        .collect();
+    // Sized up front: grown from empty, the map rehashed about log₂(pairs) times.
+    let mut kept: HashMap<K, Vector, BuildHasherDefault<KeyHasher>> =
+        HashMap::with_capacity_and_hasher(old_keys.len(), Default::default());
+    kept.extend(
+        old_keys
+            .iter()
+            .zip(old)
+            .filter(|(_, h)| h.norm_squared() > 0.0)
+            .map(|(k, h)| (*k, *h)),
+    );
     new_keys
         .iter()
         .map(|k| kept.get(k).copied().unwrap_or_else(Vector::zeros))
