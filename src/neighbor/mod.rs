@@ -44,11 +44,16 @@ impl Hasher for KeyHasher {
 }
 
 /// The tangential history for `new_keys`, taken from the previous list where the same
-/// contact (same key, i.e. the same particle ids) existed, zero elsewhere.
+/// contact (the same particle ids) existed, zero elsewhere. `frame` gives a key's
+/// contact (the key both lists share) and the sign that turns the key's history into
+/// that contact's own frame: a pair's ξ is its second particle's displacement relative
+/// to its first, so when a rebuild renumbers the two the other way round, the same
+/// spring is −ξ in the new pair.
 fn carry_history<K: Hash + Eq + Copy>(
     old_keys: &[K],
     old: &[Vector],
     new_keys: &[K],
+    frame: impl Fn(K) -> (K, f64),
 ) -> Vec<Vector> {
     // Sized up front: grown from empty, the map rehashed about log₂(pairs) times.
     let mut kept: HashMap<K, Vector, BuildHasherDefault<KeyHasher>> =
@@ -58,10 +63,16 @@ fn carry_history<K: Hash + Eq + Copy>(
             .iter()
             .zip(old)
             .filter(|(_, h)| h.norm_squared() > 0.0)
-            .map(|(k, h)| (*k, *h)),
+            .map(|(&k, &h)| {
+                let (contact, sign) = frame(k);
+                (contact, h * sign)
+            }),
     );
     new_keys
         .iter()
-        .map(|k| kept.get(k).copied().unwrap_or_else(Vector::zeros))
+        .map(|&k| {
+            let (contact, sign) = frame(k);
+            kept.get(&contact).map_or_else(Vector::zeros, |&h| h * sign)
+        })
         .collect()
 }

@@ -22,9 +22,14 @@ pub struct PairList {
     pub pairs: Vec<[u32; 2]>,
     /// Tangential displacement of each pair (m); empty when nothing has friction.
     pub history: Vec<Vector>,
-    /// Stable particle ids of each pair at build time, to carry history across rebuilds
-    /// in which particles are renumbered (breakage).
+    /// Stable particle ids of each pair, first particle first, to carry history across
+    /// rebuilds in which particles are renumbered (the spatial sort, breakage) with the
+    /// sign of the pair's new order.
     keys: Vec<(u64, u64)>,
+    /// Whether `keys` are in pair order. Lists saved before they were (session 42)
+    /// hold (smaller id, larger id); [`Self::orient_keys`] puts them in order.
+    #[serde(default)]
+    oriented: bool,
     reference: Vec<Vector>,
     reference_radius: Vec<f64>,
     skin: Vec<f64>,
@@ -79,12 +84,21 @@ impl PairList {
         let search: Vec<f64> = radius.iter().zip(skin).map(|(r, s)| r + s).collect();
         self.stats = hgrid::find_pairs(position, &search, usize::MAX, &mut self.pairs);
         self.keys.clear();
-        self.keys.extend(self.pairs.iter().map(|&[i, j]| {
-            let (a, b) = (id[i as usize], id[j as usize]);
-            (a.min(b), a.max(b))
-        }));
+        self.keys.extend(
+            self.pairs
+                .iter()
+                .map(|&[i, j]| (id[i as usize], id[j as usize])),
+        );
+        // Keys of an older list that could not be put in order carry their history
+        // unsigned, as the build that made them did.
+        let frame = if self.oriented {
+            contact_of
+        } else {
+            unsigned_contact_of
+        };
+        self.oriented = true;
         self.history = if with_history {
-            super::carry_history(&old_keys, &old_history, &self.keys)
+            super::carry_history(&old_keys, &old_history, &self.keys, frame)
         } else {
             Vec::new()
         };
@@ -96,6 +110,22 @@ impl PairList {
         self.skin.extend_from_slice(skin);
         self.builds += 1;
         self.blocks = PairBlocks::default();
+    }
+
+    /// Puts the keys of a list saved before they were kept in pair order into that
+    /// order, from the ids `id` of the particles the list was made for. Call it before
+    /// anything renumbers the particles. When particles have been added or removed since
+    /// (breakage), which pair holds which of its ids first cannot be told any more: the
+    /// keys are left as they are, and the next rebuild carries their history unsigned,
+    /// the rule of the build that saved them.
+    pub fn orient_keys(&mut self, id: &[u64]) {
+        if self.oriented || !self.tracks(id.len()) {
+            return;
+        }
+        for (key, &[i, j]) in self.keys.iter_mut().zip(&self.pairs) {
+            *key = (id[i as usize], id[j as usize]);
+        }
+        self.oriented = true;
     }
 
     /// Relists the particles in `moved` (ascending, distinct), each from where it is now:
@@ -135,10 +165,7 @@ impl PairList {
             self.history.resize(self.pairs.len(), Vector::zeros());
         }
         let fresh = self.drop_lost_pairs(&found, &is_moved, with_history);
-        let key_of = |[i, j]: [u32; 2]| {
-            let (a, b) = (id[i as usize], id[j as usize]);
-            (a.min(b), a.max(b))
-        };
+        let key_of = |[i, j]: [u32; 2]| (id[i as usize], id[j as usize]);
         self.insert_sorted(&fresh, key_of, with_history);
         self.relists += 1;
         self.blocks = PairBlocks::default();
@@ -270,6 +297,22 @@ impl PairList {
     }
 }
 
+/// A pair key's contact, (smaller id, larger id), and the sign of its history in that
+/// contact's frame (see `carry_history`).
+fn contact_of((a, b): (u64, u64)) -> ((u64, u64), f64) {
+    if a <= b {
+        ((a, b), 1.0)
+    } else {
+        ((b, a), -1.0)
+    }
+}
+
+/// A key's contact with the history taken as it is: the rule of lists saved before the
+/// keys kept the pair's order.
+fn unsigned_contact_of((a, b): (u64, u64)) -> ((u64, u64), f64) {
+    ((a.min(b), a.max(b)), 1.0)
+}
+
 /// Removes the items at `at` (ascending, distinct) from `v`, keeping the order.
 fn remove_at<T: Copy>(v: &mut Vec<T>, at: &[usize]) {
     let mut kept = at.first().copied().unwrap_or(v.len());
@@ -311,6 +354,49 @@ mod tests {
             }
         }
         v
+    }
+
+    /// ξ is the second particle's displacement relative to the first. When a rebuild
+    /// renumbers two particles in contact so that their order in the pair flips (the
+    /// spatial sort, or a swap-remove at breakage), the same physical spring is the
+    /// negated vector in the new pair's frame.
+    #[test]
+    fn a_pair_whose_order_flips_keeps_its_spring_with_the_sign_of_the_new_order() {
+        let r = vec![1e-3, 1e-3, 1e-3];
+        let s = vec![1e-4; 3];
+        let x = vec![
+            Vector::zeros(),
+            Vector::new(1.9e-3, 0.0, 0.0),
+            Vector::new(0.0, 5e-3, 0.0),
+        ];
+        let id = vec![10, 20, 30];
+        let mut list = PairList::default();
+        list.rebuild(&x, &r, &id, &s, true);
+        assert_eq!(list.pairs, vec![[0, 1]]);
+        let xi = Vector::new(0.0, 2e-7, -1e-7);
+        list.history[0] = xi;
+        // The same two spheres where they were, numbered the other way round, and a
+        // third one moved in front of them.
+        let x2 = vec![x[2], x[1], x[0]];
+        let id2 = vec![30, 20, 10];
+        list.rebuild(&x2, &r, &id2, &s, true);
+        assert_eq!(list.pairs, vec![[1, 2]]);
+        assert_eq!(list.history[0], -xi, "particle 20 is now first in the pair");
+        // Back in the first order: the spring is the first vector again.
+        list.rebuild(&x, &r, &id, &s, true);
+        assert_eq!(list.history[0], xi);
+        // A list saved before the keys kept the pair's order holds (smaller id, larger
+        // id): here (10, 20) for its pair (20, 10).
+        let x3 = vec![x[1], x[0], x[2]];
+        let id3 = vec![20, 10, 30];
+        list.rebuild(&x3, &r, &id3, &s, true);
+        list.history[0] = xi;
+        list.keys[0] = (10, 20);
+        list.oriented = false;
+        list.orient_keys(&id3);
+        assert_eq!(list.keys[0], (20, 10));
+        list.rebuild(&x, &r, &id, &s, true);
+        assert_eq!(list.history[0], -xi, "(10, 20) after (20, 10)");
     }
 
     #[test]
@@ -356,7 +442,7 @@ mod tests {
             assert_eq!(list.pairs, expected(&x, &r, &s));
             for (k, &[i, j]) in list.pairs.iter().enumerate() {
                 let (a, b) = (id[i as usize], id[j as usize]);
-                assert_eq!(list.keys[k], (a.min(b), a.max(b)));
+                assert_eq!(list.keys[k], (a, b));
                 let kept = history.get(&[i, j]).copied().unwrap_or_else(Vector::zeros);
                 assert_eq!(list.history[k], kept, "history of ({i}, {j})");
             }

@@ -63,7 +63,7 @@ impl WallList {
         self.keys
             .extend(self.entries.iter().map(|&[i, w]| (id[i as usize], w)));
         self.history = if with_history {
-            super::carry_history(&old_keys, &old_history, &self.keys)
+            super::carry_history(&old_keys, &old_history, &self.keys, |k| (k, 1.0))
         } else {
             Vec::new()
         };
