@@ -773,7 +773,12 @@ fn a_run_halts_at_the_pass_whose_breakage_passes_its_size_ratio() {
 
 #[test]
 fn an_early_pass_run_resumes_bit_for_bit_and_passes_between_min_interval_and_interval() {
-    let (interval, min_interval) = (0.0005, 1e-4);
+    // An interval of four times SMALL's, longer than the 0.6–2.2 ms this sample takes
+    // to come to rest after a pass, so that a settling pass has room to come early: at
+    // SMALL's own 0.5 ms the early pass showed only on some paths (seed 4 before the
+    // tangential springs kept their sign across rebuilds, neither seed 5 nor 6, with or
+    // without that fix), at 2 ms on each of seeds 4, 5 and 6.
+    let (interval, min_interval) = (0.002, 1e-4);
     let early = SMALL.replacen(
         "\"interval\": 0.0005",
         &format!(
