@@ -113,8 +113,8 @@ impl PairList {
     }
 
     /// Puts the keys of a list saved before they were kept in pair order into that
-    /// order, from the ids `id` of the particles the list was made for. Call it before
-    /// anything renumbers the particles. When particles have been added or removed since
+    /// order, from the ids `id` of the particles the list was made for. A rebuild's
+    /// caller calls it before renumbering the particles; a relisting does it itself. When particles have been added or removed since
     /// (breakage), which pair holds which of its ids first cannot be told any more: the
     /// keys are left as they are, and the next rebuild carries their history unsigned,
     /// the rule of the build that saved them.
@@ -151,6 +151,9 @@ impl PairList {
         skin: impl Fn(usize) -> f64,
         with_history: bool,
     ) {
+        // The particles are numbered as at the last listing (a relisting renumbers
+        // nothing), so an older list's keys can be put in order first.
+        self.orient_keys(id);
         let mut is_moved = vec![false; self.reference.len()];
         for &k in moved {
             is_moved[k] = true;

@@ -649,7 +649,6 @@ impl DemSolver {
     /// not: one particle does not show whether it is in a crowd, and a thin skin costs
     /// a relisting, not a build.
     fn relist(&mut self, moved: &[usize], rule: &SkinRule) {
-        self.list.orient_keys(&self.particles.id);
         let (p, cap) = (&self.particles, self.skin_cap());
         let skin = |k: usize| cap.capped(p.radius[k], rule.skin(p.radius[k], &p.velocity[k]));
         let with_history = self.config.particle_friction > 0.0;
