@@ -475,6 +475,111 @@ fn fragments_take_the_parents_momentum_in_a_rapier_world() {
     );
 }
 
+/// A breakage elsewhere renumbers grains (the broken one's slot takes the last grain),
+/// which can list a touching pair the other way round; its tangential spring must carry
+/// on unchanged in the grains' own frame. A stressed big grain X (index 0) breaks while
+/// two small unbreakable grains A (index 1) and B (index 3, moved to 0 by the breakage)
+/// shear past each other far away: the tangential force on A must continue from step to
+/// step, neither reset to zero nor reversed.
+#[test]
+fn a_breakage_that_reorders_a_sheared_pair_keeps_its_tangential_force() {
+    let mut world = world_without_gravity();
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let (big, small) = (2e-3, 0.3e-3);
+    let mut grains = CrushableGrains::new(
+        vec![quartz],
+        GrainsConfig::default().with_friction(0.5),
+        Some((
+            // Every stressed grain above 1 mm breaks; the 0.6 mm ones cannot.
+            StrengthModel::weibull(3.3, 10.0, 2e-3).with_comminution_limit(1e-3),
+            BreakageConfig {
+                interval: 3e-6,
+                ..BreakageConfig::default()
+            },
+        )),
+        7,
+    );
+    // A–B and Y–X meet at once, slowly enough to stay in contact for ~170 and ~120
+    // steps (Hertz durations at 1 mm/s and 10 mm/s); the pass falls inside both.
+    let gap = 1e-9;
+    let x_centre = Vector::new(-10e-3, 0.0, 0.0);
+    let a_centre = Vector::new(5e-3, 0.0, 0.0);
+    let b_centre = a_centre + Vector::new(0.0, 0.0, 2.0 * small + gap);
+    let y_centre = x_centre + Vector::new(big + small + gap, 0.0, 0.0);
+    grains.insert_grain(&mut world, Sphere::at_rest(x_centre, big, 0));
+    grains.insert_grain(&mut world, Sphere::at_rest(a_centre, small, 0));
+    grains.insert_grain(
+        &mut world,
+        Sphere {
+            velocity: Vector::new(-0.01, 0.0, 0.0),
+            ..Sphere::at_rest(y_centre, small, 0)
+        },
+    );
+    grains.insert_grain(
+        &mut world,
+        Sphere {
+            velocity: Vector::new(1e-4, 0.0, -1e-3),
+            ..Sphere::at_rest(b_centre, small, 0)
+        },
+    );
+    let (id_a, id_b) = (grains.particles().id[1], grains.particles().id[3]);
+    // The tangential force on A from B (N), from the contacts of the step just taken.
+    let tangential_on_a = |g: &CrushableGrains| -> Option<Vector> {
+        let p = g.particles();
+        g.contacts().iter().find_map(|c| {
+            let rapier_crush::Partner::Particle(j) = c.partner else {
+                return None;
+            };
+            let ids = (p.id[c.particle], p.id[j]);
+            let on_a = if ids == (id_a, id_b) {
+                c.force
+            } else if ids == (id_b, id_a) {
+                -c.force
+            } else {
+                return None;
+            };
+            Some(on_a - c.normal * on_a.dot(&c.normal))
+        })
+    };
+    // The contacts of a step in which grains broke still index the store as it was
+    // before (`CrushableGrains::contacts`), so that step is skipped.
+    let mut history = Vec::new();
+    let mut broke = false;
+    for _ in 0..400 {
+        let report = grains.step(&mut world, &(), &());
+        if !report.broken.is_empty() {
+            broke = true;
+            break;
+        }
+        match tangential_on_a(&grains) {
+            Some(f) => history.push(f),
+            None => assert!(history.is_empty(), "A and B must stay in contact"),
+        }
+    }
+    assert!(broke, "the stressed big grain must break");
+    assert!(
+        history.len() >= 20,
+        "the spring must build up first ({} steps)",
+        history.len()
+    );
+    assert_eq!(
+        grains.particles().id[0],
+        id_b,
+        "the breakage moved B before A"
+    );
+    grains.step(&mut world, &(), &());
+    let after = tangential_on_a(&grains).expect("A and B stay in contact");
+    let (last, prev) = (history[history.len() - 1], history[history.len() - 2]);
+    let step_change = (last - prev).norm();
+    assert!(last.x > 0.9 * last.norm(), "B drags A along +x: {last:?}");
+    // Two steps pass between `last` and `after`.
+    assert!(
+        (after - last).norm() < 3.0 * step_change,
+        "tangential force on A jumped at the renumbering: {last:?} → {after:?} \
+         (the step before changed it by {step_change:.3e} N)"
+    );
+}
+
 /// Runs a scenario text through one solver variant.
 fn impact_summary(text: &str, solver: &str) -> rapier_crush::scene::ImpactSummary {
     use rapier_crush::scenario::{Kind, Scenario};

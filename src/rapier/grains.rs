@@ -138,6 +138,42 @@ impl GrainsConfig {
 /// (grain id, u64::MAX − their number), far above.
 const ANALYTIC_WALL_KEY: u64 = 1 << 62;
 
+/// Where a contact's tangential displacement ξ is kept: its history key and the sign
+/// that turns the stored ξ into the contact's own order.
+#[derive(Clone, Copy)]
+struct Spring {
+    key: (u64, u64),
+    sign: f64,
+}
+
+impl Spring {
+    /// The spring between grains of ids `first` and `second`, in that order. ξ is the
+    /// second's displacement relative to the first (`contact_law::mindlin`), so it is
+    /// stored for (smaller id, larger id) and reversed when the store lists the pair the
+    /// other way round, as a breakage's swap-remove can make it do.
+    fn between(first: u64, second: u64) -> Self {
+        if first < second {
+            Self {
+                key: (first, second),
+                sign: 1.0,
+            }
+        } else {
+            Self {
+                key: (second, first),
+                sign: -1.0,
+            }
+        }
+    }
+
+    /// The spring between a grain and a wall (a wall never comes first).
+    fn on_wall(grain: u64, wall_key: u64) -> Self {
+        Self {
+            key: (grain, wall_key),
+            sign: 1.0,
+        }
+    }
+}
+
 /// A grain's rigid body and its ball collider.
 pub type GrainHandles = (RigidBodyHandle, ColliderHandle);
 
@@ -224,7 +260,8 @@ struct GrainState {
     /// Materials of non-grain colliders that are not the default.
     wall_materials: HashMap<ColliderHandle, WallMaterial>,
     contacts: Vec<ContactRecord>,
-    /// Tangential displacement by (grain id, partner key); only with friction.
+    /// Tangential displacement by [`Spring`] key: (smaller id, larger id) between
+    /// grains, (grain id, wall key) on walls; only with friction.
     history: HashMap<(u64, u64), Vector>,
     reactions: Vec<Reaction>,
     /// Force and torque of each grain, reused from step to step.
@@ -631,8 +668,16 @@ impl GrainState {
                     m_eff: p.inertial_mass(i),
                     friction: wall.friction,
                 };
-                let key = (p.id[i], ANALYTIC_WALL_KEY + w as u64);
-                let force = evaluate(law, &pair, (t.overlap, &n, &v_rel), history, key, dt, live);
+                let spring = Spring::on_wall(p.id[i], ANALYTIC_WALL_KEY + w as u64);
+                let force = evaluate(
+                    law,
+                    &pair,
+                    (t.overlap, &n, &v_rel),
+                    history,
+                    spring,
+                    dt,
+                    live,
+                );
                 wall.force -= force;
                 contacts.push(ContactRecord {
                     particle: i,
@@ -714,13 +759,12 @@ impl GrainState {
             m_eff: effective_mass(p.inertial_mass(i), p.inertial_mass(j)),
             friction: config.friction,
         };
-        let key = (p.id[i], p.id[j]);
         let force = evaluate(
             law,
             &pair,
             (overlap, &n, &v_rel),
             &self.history,
-            key,
+            Spring::between(p.id[i], p.id[j]),
             dt,
             live,
         );
@@ -795,13 +839,12 @@ impl GrainState {
             m_eff: p.inertial_mass(i),
             friction: co.friction(),
         };
-        let key = (p.id[i], u64::MAX - k as u64);
         let force = evaluate(
             law,
             &pair,
             (overlap, &n, &v_rel),
             &self.history,
-            key,
+            Spring::on_wall(p.id[i], u64::MAX - k as u64),
             dt,
             live,
         );
@@ -954,23 +997,27 @@ impl GrainState {
 }
 
 /// The contact law's force on the grain (N) for `pair` at (overlap, normal, relative
-/// velocity), with the tangential history of `key` read from `history` and carried into
-/// `live` for the next step when the contact has friction (none is kept otherwise).
+/// velocity), with the tangential history of `spring` read from `history` and carried
+/// into `live` for the next step when the contact has friction (none is kept otherwise).
 fn evaluate(
     law: &ContactLaw,
     pair: &ContactPair,
     (overlap, n, v_rel): (f64, &Vector, &Vector),
     history: &HashMap<(u64, u64), Vector>,
-    key: (u64, u64),
+    spring: Spring,
     dt: f64,
     live: &mut HashMap<(u64, u64), Vector>,
 ) -> Vector {
     if pair.friction <= 0.0 {
         return law.evaluate(pair, overlap, n, v_rel, None, dt).total;
     }
-    let mut xi = history.get(&key).copied().unwrap_or_else(Vector::zeros);
+    let stored = history
+        .get(&spring.key)
+        .copied()
+        .unwrap_or_else(Vector::zeros);
+    let mut xi = stored * spring.sign;
     let f = law.evaluate(pair, overlap, n, v_rel, Some(&mut xi), dt);
-    live.insert(key, xi);
+    live.insert(spring.key, xi * spring.sign);
     f.total
 }
 
