@@ -11,7 +11,7 @@ use std::process::Command;
 fn the_short_accuracy_report_is_written_and_converges() {
     let dir = std::env::temp_dir().join(format!("crush-accuracy-{}", std::process::id()));
     let status = Command::new(env!("CARGO_BIN_EXE_crush"))
-        .args(["accuracy", "--short", "--out"])
+        .args(["accuracy", "--short", "--concurrent-runs", "--out"])
         .arg(&dir)
         .status()
         .unwrap();

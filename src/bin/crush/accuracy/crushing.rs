@@ -10,13 +10,15 @@ use rapier_crush::scenario::{OedometerSetup, Scenario};
 use rapier_crush::scene::{run_oedometer_rapier, OedometerRun};
 use rapier_crush::{Damping, DemConfig};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// The crushing oedometer: 150 quartz grains of 2 mm in a 15 mm cell, weaker than
 /// silica sand (q0 = 14 MPa, m = 3.3) so that they yield near 3 MPa, loaded in
 /// 0.5 MPa steps to 5 MPa with the paper's protocol scaled to the small cell (breakage
 /// every 1 ms instead of 3 ms) and density scaling to 2.1e-7 s. The short report loads
-/// 100 grains.
+/// 100 grains to 6 MPa.
 const CRUSHING_OEDOMETER: &str = r#"{
   "kind": "oedometer", "seed": 1,
   "materials": { "quartz": { "shear_modulus": 28.0e9, "poisson_ratio": 0.25, "density": 2650.0 } },
@@ -78,8 +80,11 @@ fn protocols(short: bool) -> Result<Vec<Protocol>> {
     let s = Scenario::from_json(CRUSHING_OEDOMETER)?;
     let mut setup = s.oedometer_setup()?;
     if short {
-        // Two thirds of the grains: about a quarter of the fragments, for CI.
+        // Two thirds of the grains: about a quarter of the fragments, for CI. They
+        // yield at 3.0–4.5 MPa (session 43, nine runs), and C_c needs three levels past
+        // yield, so they are loaded two levels further than the full case.
         setup.sample.count = 100;
+        setup.loading.max_stress += 2.0 * setup.loading.increment;
     }
     let config = s.common.dem_config();
     let wall_friction = s.common.friction.wall;
@@ -298,46 +303,105 @@ fn points(case_suffix: &str, p: &Protocol, runs: &[Outcome], reference: &[Outcom
     .collect()
 }
 
+/// A protocol's directory name: its variant and setting, with every character other
+/// than an ASCII letter, digit or '.' made '_'.
+fn slug(p: &Protocol) -> String {
+    format!("{} {}", p.variant.name(), p.setting)
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Runs `f` on every job, on all workers of the current rayon pool at once: each worker
+/// takes the next job of `order` as soon as it has finished its last. The results come
+/// back in job order.
+fn side_by_side<J: Sync, T: Send>(
+    jobs: &[J],
+    order: &[usize],
+    f: impl Fn(&J) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads() {
+            s.spawn(|_| {
+                while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let result = f(&jobs[k]);
+                    *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(k, slot)| {
+            let result = slot.into_inner().unwrap_or_else(|e| e.into_inner());
+            result.with_context(|| format!("job {k} was not in the order"))?
+        })
+        .collect()
+}
+
 /// Runs case (c) — every protocol on seeds 1..=`seeds` — and returns its points: each
 /// protocol against the strict reference, and `rapier-hertz` against `dem` with the
-/// same protocol and seeds.
-pub(super) fn crushing(short: bool, seeds: u64, out: &Path) -> Result<Vec<Point>> {
+/// same protocol and seeds. With `concurrent`, the runs step side by side, one per
+/// worker thread of the pool this is called in, instead of one after another; each run
+/// gives the same results either way.
+pub(super) fn crushing(
+    short: bool,
+    seeds: u64,
+    concurrent: bool,
+    out: &Path,
+) -> Result<Vec<Point>> {
     anyhow::ensure!(
         seeds >= 2,
         "--seeds must be at least 2 to measure a scatter, not {seeds}"
     );
     let protocols = protocols(short)?;
-    let mut ensembles = Vec::with_capacity(protocols.len());
-    for p in &protocols {
-        let slug: String = format!("{} {}", p.variant.name(), p.setting)
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '.' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        let runs = (1..=seeds)
-            .map(|seed| {
-                run_seed(
-                    p,
-                    seed,
-                    &out.join("crushing").join(&slug).join(format!("seed{seed}")),
-                )
-            })
-            .collect::<Result<Vec<_>>>()?;
+    let jobs: Vec<(&Protocol, u64)> = protocols
+        .iter()
+        .flat_map(|p| (1..=seeds).map(move |seed| (p, seed)))
+        .collect();
+    let run = |&(p, seed): &(&Protocol, u64)| {
+        let dir = out
+            .join("crushing")
+            .join(slug(p))
+            .join(format!("seed{seed}"));
+        let outcome = run_seed(p, seed, &dir)?;
+        eprintln!(
+            "crushing: {} {}, seed {seed}: {:.1} s",
+            p.variant.name(),
+            p.setting,
+            outcome.wall_s
+        );
+        Ok(outcome)
+    };
+    let outcomes: Vec<Outcome> = if concurrent {
+        // rapier-hertz's runs cost several of dem's: started first, they do not leave
+        // one worker finishing the longest run alone at the end.
+        let mut order: Vec<usize> = (0..jobs.len()).collect();
+        order.sort_by_key(|&k| jobs[k].0.variant != Variant::RapierHertz);
+        side_by_side(&jobs, &order, run)?
+    } else {
+        jobs.iter().map(run).collect::<Result<_>>()?
+    };
+    let ensembles: Vec<&[Outcome]> = outcomes.chunks(seeds as usize).collect();
+    for (p, runs) in protocols.iter().zip(&ensembles) {
         eprintln!(
             "crushing: {} {}: {} seeds, median {:.1} s",
             p.variant.name(),
             p.setting,
             seeds,
-            median_wall(&runs)
+            median_wall(runs)
         );
-        ensembles.push(runs);
     }
-    let reference = &ensembles[0];
+    let reference = ensembles[0];
     let mut out: Vec<Point> = protocols
         .iter()
         .zip(&ensembles)
@@ -351,12 +415,7 @@ pub(super) fn crushing(short: bool, seeds: u64, out: &Path) -> Result<Vec<Point>
         .iter()
         .position(|p| p.variant == Variant::RapierHertz);
     if let (Some(d), Some(h)) = (default_dem, hertz) {
-        out.extend(points(
-            " vs dem",
-            &protocols[h],
-            &ensembles[h],
-            &ensembles[d],
-        ));
+        out.extend(points(" vs dem", &protocols[h], ensembles[h], ensembles[d]));
     }
     Ok(out)
 }

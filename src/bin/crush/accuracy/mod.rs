@@ -10,8 +10,8 @@
 //!   scaling and with lighter damping; the error is the largest |e − e_ref| over the
 //!   levels against the same packing loaded at 0.025 T_R.
 //!
-//! * (c) `crushing`: a crushing oedometer (150 grains to 5 MPa) for each protocol on
-//!   the same seeds, against a strict-protocol reference; see [`crushing`].
+//! * (c) `crushing`: a crushing oedometer (150 grains to 5 MPa; `--short`: 100 to
+//!   6 MPa) for each protocol on the same seeds, against a strict-protocol reference; see [`crushing`].
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -53,6 +53,13 @@ pub struct AccuracyArgs {
     /// inside this pool, as `crush run` steps them.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Step the crushing case's runs side by side, one per worker thread, instead of
+    /// one after another. The results are the same; the wall time of the whole report
+    /// falls by up to the number of threads, since this case's runs, of at most a few
+    /// thousand grains, step mostly on one thread each; each run's own time then
+    /// includes its share of the memory and caches it competes for.
+    #[arg(long)]
+    pub concurrent_runs: bool,
 }
 
 /// One measured setting.
@@ -90,7 +97,12 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         let mut points = impacts(args.short)?;
         points.extend(oedometer(args.short)?);
         let seeds = args.seeds.unwrap_or(if args.short { 3 } else { 6 });
-        points.extend(crushing::crushing(args.short, seeds, &args.out)?);
+        points.extend(crushing::crushing(
+            args.short,
+            seeds,
+            args.concurrent_runs,
+            &args.out,
+        )?);
         write_csv(&args.out, &points)?;
         points
     };
