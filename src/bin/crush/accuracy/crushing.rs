@@ -319,33 +319,41 @@ fn slug(p: &Protocol) -> String {
 }
 
 /// Runs `f` on every job, on all workers of the current rayon pool at once: each worker
-/// takes the next job of `order` as soon as it has finished its last. The results come
-/// back in job order.
+/// takes the next job of `order` as soon as it has finished its last, and none is
+/// started once one has failed. The results come back in job order; the error is the
+/// first failure in job order.
 fn side_by_side<J: Sync, T: Send>(
     jobs: &[J],
     order: &[usize],
     f: impl Fn(&J) -> Result<T> + Sync,
 ) -> Result<Vec<T>> {
     let next = AtomicUsize::new(0);
-    let results: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let slots: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     rayon::scope(|s| {
         for _ in 0..rayon::current_num_threads() {
             s.spawn(|_| {
                 while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let result = f(&jobs[k]);
-                    *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+                    if result.is_err() {
+                        next.store(order.len(), Ordering::Relaxed);
+                    }
+                    *slots[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
                 }
             });
         }
     });
-    results
-        .into_iter()
-        .enumerate()
-        .map(|(k, slot)| {
-            let result = slot.into_inner().unwrap_or_else(|e| e.into_inner());
-            result.with_context(|| format!("job {k} was not in the order"))?
-        })
-        .collect()
+    let mut results = Vec::with_capacity(jobs.len());
+    let mut skipped = None;
+    for (k, slot) in slots.into_iter().enumerate() {
+        match slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            Some(result) => results.push(result?),
+            None => skipped = skipped.or(Some(k)),
+        }
+    }
+    match skipped {
+        Some(k) => anyhow::bail!("job {k} of the crushing case never ran"),
+        None => Ok(results),
+    }
 }
 
 /// Runs case (c) — every protocol on seeds 1..=`seeds` — and returns its points: each
@@ -418,4 +426,49 @@ pub(super) fn crushing(
         out.extend(points(" vs dem", &protocols[h], ensembles[h], ensembles[d]));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::side_by_side;
+
+    fn pool() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("a two-thread pool")
+    }
+
+    #[test]
+    fn side_by_side_returns_every_result_in_job_order_whatever_the_order_run() {
+        let jobs: Vec<u64> = (0..9).collect();
+        let order: Vec<usize> = (0..9).rev().collect();
+        let out = pool().install(|| side_by_side(&jobs, &order, |&j| Ok(j * j)));
+        assert_eq!(
+            out.expect("no job fails"),
+            jobs.iter().map(|j| j * j).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn side_by_side_reports_the_failure_not_the_jobs_it_kept_from_running() {
+        let jobs: Vec<u64> = (0..9).collect();
+        let order: Vec<usize> = (0..9).collect();
+        let out = pool().install(|| {
+            side_by_side(&jobs, &order, |&j| {
+                anyhow::ensure!(j != 3, "job 3 fails");
+                Ok(j)
+            })
+        });
+        let err = out.expect_err("job 3 fails").to_string();
+        assert_eq!(err, "job 3 fails");
+    }
+
+    #[test]
+    fn side_by_side_says_which_job_no_order_named() {
+        let jobs: Vec<u64> = (0..3).collect();
+        let out = pool().install(|| side_by_side(&jobs, &[0, 2], |&j| Ok(j)));
+        let err = out.expect_err("job 1 is not in the order").to_string();
+        assert!(err.contains("job 1"), "{err}");
+    }
 }
