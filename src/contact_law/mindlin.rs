@@ -3,6 +3,19 @@
 
 use crate::math::Vector;
 
+/// Where the spring ξ of the pair (`first`, `second`) of particle ids is kept, and
+/// the sign that turns the kept vector into this pair's ξ: ξ is the second particle's
+/// displacement relative to the first, so one contact's spring is kept once, for
+/// (smaller id, larger id), and is −ξ when the pair is listed the other way round (as a
+/// renumbering — the spatial sort, a breakage's swap-remove — can list it).
+pub(crate) fn spring_key(first: u64, second: u64) -> ((u64, u64), f64) {
+    if first <= second {
+        ((first, second), 1.0)
+    } else {
+        ((second, first), -1.0)
+    }
+}
+
 /// Tangent tangential stiffness k_t = 8 G* √(R* δ) (N/m) for effective shear modulus G*
 /// (Pa), effective radius R* (m) and overlap δ (m).
 #[inline]

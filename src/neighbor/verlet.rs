@@ -92,7 +92,7 @@ impl PairList {
         // Keys of an older list that could not be put in order carry their history
         // unsigned, as the build that made them did.
         let frame = if self.oriented {
-            contact_of
+            |(a, b)| crate::contact_law::mindlin::spring_key(a, b)
         } else {
             unsigned_contact_of
         };
@@ -297,16 +297,6 @@ impl PairList {
     /// How many times a few particles have been relisted instead ([`Self::relist`]).
     pub fn relists(&self) -> usize {
         self.relists
-    }
-}
-
-/// A pair key's contact, (smaller id, larger id), and the sign of its history in that
-/// contact's frame (see `carry_history`).
-fn contact_of((a, b): (u64, u64)) -> ((u64, u64), f64) {
-    if a <= b {
-        ((a, b), 1.0)
-    } else {
-        ((b, a), -1.0)
     }
 }
 

@@ -147,22 +147,11 @@ struct Spring {
 }
 
 impl Spring {
-    /// The spring between grains of ids `first` and `second`, in that order. ξ is the
-    /// second's displacement relative to the first (`contact_law::mindlin`), so it is
-    /// stored for (smaller id, larger id) and reversed when the store lists the pair the
-    /// other way round, as a breakage's swap-remove can make it do.
+    /// The spring between grains of ids `first` and `second`, in that order
+    /// (`contact_law::mindlin::spring_key`).
     fn between(first: u64, second: u64) -> Self {
-        if first < second {
-            Self {
-                key: (first, second),
-                sign: 1.0,
-            }
-        } else {
-            Self {
-                key: (second, first),
-                sign: -1.0,
-            }
-        }
+        let (key, sign) = crate::contact_law::mindlin::spring_key(first, second);
+        Self { key, sign }
     }
 
     /// The spring between a grain and a wall (a wall never comes first).
