@@ -106,15 +106,22 @@ fn a_small_crushing_run_writes_the_contract_files() {
     }
     for st in &summary.stages {
         assert!((st.vertical_stress / st.target_stress - 1.0).abs() < 0.05 || !st.converged);
+        // Contacts between siblings are a part of the same-size contacts.
+        let siblings = st.sibling_fraction.expect("recorded");
+        assert!((0.0..=st.same_size_fraction).contains(&siblings));
     }
+    // Confined, a broken grain's overlapping fragments are not all thrown apart.
+    assert!(last.sibling_fraction.unwrap() > 0.0);
 
     let csv = std::fs::read_to_string(dir.join("compression.csv")).unwrap();
     let mut lines = csv.lines();
-    assert!(lines
-        .next()
-        .unwrap()
-        .starts_with("vertical_stress,voids_ratio,particles"));
-    assert_eq!(lines.count(), 4);
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[..3], ["vertical_stress", "voids_ratio", "particles"]);
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4);
+    let k = header.iter().position(|&c| c == "sibling_fraction").unwrap();
+    let last_row: Vec<f64> = rows[3].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(last_row[k], last.sibling_fraction.unwrap());
     let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();
     assert!(psd.starts_with("vertical_stress,size,percent_passing"));
     let json: serde_json::Value =

@@ -1,6 +1,7 @@
 //! Contact statistics by size (paper Figs 21 and the rank analysis): the fraction of
-//! contacts between same-sized particles, and for each size class the mean number of
-//! contacts with equal-or-larger particles.
+//! contacts between same-sized particles, the part of them between fragments of one
+//! parent, and for each size class the mean number of contacts with equal-or-larger
+//! particles.
 
 use super::grading::{size_classes, SizeClasses};
 use crate::contacts::{ContactSource, Partner};
@@ -28,6 +29,11 @@ pub struct ContactStatistics {
     pub contacts: usize,
     /// Fraction of them between particles of the same size.
     pub same_size_fraction: f64,
+    /// Fraction of them between fragments of one parent
+    /// ([`ParticleStore::are_siblings`]): a breakage places its equal fragments
+    /// overlapping, so these are same-size contacts that breakage itself made and that
+    /// the release has not yet pulled apart.
+    pub sibling_fraction: f64,
     /// Per size class ([`size_classes`]), largest first.
     pub ranks: Vec<RankContacts>,
 }
@@ -44,7 +50,7 @@ pub fn contact_statistics(
     let n = particles.len();
     let mut total = vec![0usize; n];
     let mut equal_or_larger = vec![0usize; n];
-    let (mut count, mut same) = (0usize, 0usize);
+    let (mut count, mut same, mut siblings) = (0usize, 0usize, 0usize);
     contacts.for_each_contact(&mut |c| {
         let Partner::Particle(j) = c.partner else {
             return;
@@ -57,6 +63,9 @@ pub fn contact_statistics(
         let (ci, cj) = (class_of[i], class_of[j]);
         if ci == cj {
             same += 1;
+        }
+        if particles.are_siblings(i, j) {
+            siblings += 1;
         }
         if cj <= ci {
             equal_or_larger[i] += 1;
@@ -83,13 +92,11 @@ pub fn contact_statistics(
             }
         })
         .collect();
+    let fraction = |k: usize| if count > 0 { k as f64 / count as f64 } else { 0.0 };
     ContactStatistics {
         contacts: count,
-        same_size_fraction: if count > 0 {
-            same as f64 / count as f64
-        } else {
-            0.0
-        },
+        same_size_fraction: fraction(same),
+        sibling_fraction: fraction(siblings),
         ranks,
     }
 }
@@ -99,7 +106,7 @@ mod tests {
     use super::*;
     use crate::contacts::ContactRecord;
     use crate::math::Vector;
-    use crate::particles::Sphere;
+    use crate::particles::{Sphere, NO_FAMILY};
 
     fn packing(radii: &[f64]) -> ParticleStore {
         let mut p = ParticleStore::new();
@@ -136,6 +143,24 @@ mod tests {
         // The parent touches only a smaller half; each half touches the other half and
         // one of them the parent; the quarter touches a larger half.
         assert_eq!(larger, vec![0.0, 1.5, 1.0]);
+        assert_eq!(stats.sibling_fraction, 0.0);
+    }
+
+    #[test]
+    fn siblings_are_fragments_of_one_parent() {
+        // Four halves: 0 and 1 from one parent, 2 from another, 3 an original grain
+        // of the same size. Only the contact 0–1 is between siblings, though all four
+        // contacts are between same-sized particles.
+        let half = 1e-3 * 2f64.powf(-1.0 / 3.0);
+        let mut p = packing(&[half, half, half, half]);
+        p.family = vec![7, 7, 8, NO_FAMILY];
+        let stats = contact_statistics(&p, &touching(&[(0, 1), (1, 2), (0, 2), (2, 3)]));
+        assert_eq!(stats.same_size_fraction, 1.0);
+        assert_eq!(stats.sibling_fraction, 0.25);
+        // Two originals are never siblings, though both carry NO_FAMILY.
+        p.family = vec![NO_FAMILY; 4];
+        let stats = contact_statistics(&p, &touching(&[(0, 1), (2, 3)]));
+        assert_eq!(stats.sibling_fraction, 0.0);
     }
 
     #[test]

@@ -89,6 +89,12 @@ pub struct Stage {
     pub fractal: Option<FractalFit>,
     /// Fraction of particle contacts between same-sized particles (Fig. 21).
     pub same_size_fraction: f64,
+    /// The part of those contacts between fragments of one parent
+    /// ([`ContactStatistics::sibling_fraction`](crate::analysis::ContactStatistics::sibling_fraction)),
+    /// as a fraction of all particle contacts; `None` in the summaries of builds before
+    /// it was recorded.
+    #[serde(default)]
+    pub sibling_fraction: Option<f64>,
     /// Contacts per size rank.
     pub ranks: Vec<RankContacts>,
 }
@@ -147,7 +153,7 @@ const CHECKPOINT_VERSION: u32 = 4;
 /// The oldest format version [`OedometerRun::resume`] reads; older ones are refused.
 const OLDEST_READABLE_VERSION: u32 = 3;
 
-pub(super) const COMPRESSION_COLUMNS: [&str; 16] = [
+pub(super) const COMPRESSION_COLUMNS: [&str; 17] = [
     "vertical_stress",
     "voids_ratio",
     "particles",
@@ -164,6 +170,7 @@ pub(super) const COMPRESSION_COLUMNS: [&str; 16] = [
     "wall_time",
     "size_ratio",
     "unbalanced_force_ratio",
+    "sibling_fraction",
 ];
 
 /// An oedometer run: the complete state of the solver, the crushing layer (with its
@@ -584,6 +591,7 @@ pub(super) fn write_rows(
         stage.wall_time,
         stage.size_ratio,
         stage.unbalanced_force_ratio.unwrap_or(f64::NAN),
+        stage.sibling_fraction.unwrap_or(f64::NAN),
     ])?;
     for (size, pass) in sieves.iter().zip(passing) {
         psd.row(&[stage.vertical_stress, *size, *pass])?;
@@ -764,6 +772,7 @@ pub(super) fn stage_of(
         unbalanced_force_ratio: Some(unbalanced_force_ratio(p, cell.contacts, cell.gravity)),
         fractal: fractal_dimension(&diameters),
         same_size_fraction: stats.same_size_fraction,
+        sibling_fraction: Some(stats.sibling_fraction),
         ranks: stats.ranks,
     }
 }
@@ -956,15 +965,25 @@ pub(super) mod plots {
         )
         .write(&dir.join("fractal_dimension.svg"))?;
         let same = line(&|st| Some((st.vertical_stress / 1e6, 100.0 * st.same_size_fraction)));
+        let siblings = line(&|st| {
+            st.sibling_fraction
+                .map(|f| (st.vertical_stress / 1e6, 100.0 * f))
+        });
         plot(
             "Contacts between same-sized particles",
             "vertical stress σ (MPa)",
             "percent of contacts",
             (false, false),
-            vec![Series {
-                label: "same size".into(),
-                points: same,
-            }],
+            vec![
+                Series {
+                    label: "same size".into(),
+                    points: same,
+                },
+                Series {
+                    label: "of them, between siblings".into(),
+                    points: siblings,
+                },
+            ],
         )
         .write(&dir.join("same_size_contacts.svg"))
     }
