@@ -119,7 +119,10 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(header[..3], ["vertical_stress", "voids_ratio", "particles"]);
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 4);
-    let k = header.iter().position(|&c| c == "sibling_fraction").unwrap();
+    let k = header
+        .iter()
+        .position(|&c| c == "sibling_fraction")
+        .unwrap();
     let last_row: Vec<f64> = rows[3].split(',').map(|v| v.parse().unwrap()).collect();
     assert_eq!(last_row[k], last.sibling_fraction.unwrap());
     let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();

@@ -92,7 +92,13 @@ pub fn contact_statistics(
             }
         })
         .collect();
-    let fraction = |k: usize| if count > 0 { k as f64 / count as f64 } else { 0.0 };
+    let fraction = |k: usize| {
+        if count > 0 {
+            k as f64 / count as f64
+        } else {
+            0.0
+        }
+    };
     ContactStatistics {
         contacts: count,
         same_size_fraction: fraction(same),
