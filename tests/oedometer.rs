@@ -170,6 +170,7 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(text("comminution_limit_mm"), "");
     assert_eq!(field("particles"), last.particles as f64);
     assert_eq!(field("e_last"), last.voids_ratio);
+    assert_eq!(field("sibling_fraction"), last.sibling_fraction.unwrap());
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -771,11 +772,19 @@ fn a_run_halts_at_the_pass_whose_breakage_passes_its_size_ratio() {
         compared.as_os_str(),
     ]);
     let table = std::fs::read_to_string(compared.join("compare.csv")).unwrap();
-    let ends: Vec<&str> = table
+    let k = table
         .lines()
-        .map(|l| l.rsplit(',').next().unwrap())
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "halted")
+        .unwrap();
+    let halted: Vec<&str> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(k).unwrap())
         .collect();
-    assert_eq!(ends, ["halted", "true", "false"]);
+    assert_eq!(halted, ["true", "false"]);
     let md = std::fs::read_to_string(compared.join("compare.md")).unwrap();
     assert_eq!(md.matches("(halted on its size ratio)").count(), 1, "{md}");
     std::fs::remove_dir_all(&base).ok();

@@ -1,5 +1,6 @@
 //! `crush compare`: several oedometer runs side by side — one table of what each
-//! measured (yield, yield/q0, C_c, the log–log slope, D, same-size contacts) with the
+//! measured (yield, yield/q0, C_c, the log–log slope, D, same-size contacts and the
+//! part of them between siblings) with the
 //! settings that tell them apart, and overlaid plots, among them e against σ/q0, on
 //! which the paper's Fig. 9 says the curves of different q0 coincide.
 
@@ -187,14 +188,14 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | N | wall (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | siblings at last σ | N | wall (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.0} |",
+            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {} | {:.0} |",
             r.label,
             match (r.complete, r.halted) {
                 (true, _) => "",
@@ -218,6 +219,8 @@ fn markdown(rows: &[Row]) -> String {
             r.fit.map_or_else(|| "–".into(), |f| format!("{:.0}–{:.0}", f.0[0], f.0[1])),
             opt(last.fractal.as_ref().map(|f| f.dimension), 2),
             100.0 * last.same_size_fraction,
+            last.sibling_fraction
+                .map_or_else(|| "–".into(), |f| format!("{:.1} %", 100.0 * f)),
             last.particles,
             r.wall_s
         );
@@ -227,14 +230,14 @@ fn markdown(rows: &[Row]) -> String {
 
 fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted\n",
+        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted,sibling_fraction\n",
     );
     let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.label.replace(',', ";"),
             r.q0_mpa,
             r.modulus,
@@ -252,7 +255,8 @@ fn csv(rows: &[Row]) -> String {
             last.particles,
             r.wall_s,
             r.complete,
-            r.halted
+            r.halted,
+            num(last.sibling_fraction)
         );
     }
     s
@@ -313,6 +317,14 @@ fn plots(rows: &[Row], out: &Path) -> Result<()> {
             "fraction of contacts",
             (false, false),
             series(&|_, st| Some((st.vertical_stress / 1e6, st.same_size_fraction))),
+        ),
+        (
+            "compare_siblings.svg",
+            "Contacts between fragments of one parent",
+            "vertical stress σ (MPa)",
+            "fraction of contacts",
+            (false, false),
+            series(&|_, st| st.sibling_fraction.map(|f| (st.vertical_stress / 1e6, f))),
         ),
     ];
     for (file, title, x, y, (x_log, y_log), series) in figures {
