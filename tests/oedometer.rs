@@ -119,12 +119,10 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(header[..3], ["vertical_stress", "voids_ratio", "particles"]);
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 4);
-    let k = header
-        .iter()
-        .position(|&c| c == "sibling_fraction")
+    let siblings = csv_column(&csv, "sibling_fraction")[3]
+        .parse::<f64>()
         .unwrap();
-    let last_row: Vec<f64> = rows[3].split(',').map(|v| v.parse().unwrap()).collect();
-    assert_eq!(last_row[k], last.sibling_fraction.unwrap());
+    assert_eq!(siblings, last.sibling_fraction.unwrap());
     let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();
     assert!(psd.starts_with("vertical_stress,size,percent_passing"));
     let json: serde_json::Value =
@@ -147,22 +145,8 @@ fn a_small_crushing_run_writes_the_contract_files() {
         out.as_os_str(),
     ]);
     let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = table
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
-    assert_eq!(rows.len(), 2);
-    let text = |name: &str| {
-        let k = table
-            .lines()
-            .next()
-            .unwrap()
-            .split(',')
-            .position(|c| c == name)
-            .unwrap();
-        rows[0][k]
-    };
+    assert_eq!(table.lines().count(), 3);
+    let text = |name: &str| csv_column(&table, name)[0];
     let field = |name: &str| text(name).parse::<f64>().unwrap();
     assert_eq!(field("q0_mpa"), 6.0);
     // The settings that change the model are named, even when they are the defaults.
@@ -173,6 +157,18 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(field("sibling_fraction"), last.sibling_fraction.unwrap());
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The cells of the column headed `name` in a CSV table, one per row below the header.
+fn csv_column<'a>(table: &'a str, name: &str) -> Vec<&'a str> {
+    let mut lines = table.lines();
+    let k = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    lines.map(|l| l.split(',').nth(k).unwrap()).collect()
 }
 
 /// Strips what legitimately differs between two runs of the same scenario: wall-clock
@@ -502,10 +498,7 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
             .unwrap();
     assert_eq!(summary.stages.last().unwrap().target_stress, 1.0e6);
     let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
-    let mut lines = table.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let e_last = row[header.iter().position(|c| *c == "e_last").unwrap()];
+    let e_last = csv_column(&table, "e_last")[0];
     assert_eq!(
         e_last.parse::<f64>().unwrap(),
         summary.stages.last().unwrap().voids_ratio
@@ -749,10 +742,11 @@ fn a_run_halts_at_the_pass_whose_breakage_passes_its_size_ratio() {
         last.size_ratio
     );
     let csv = std::fs::read_to_string(halted_dir.join("compression.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let column = header.iter().position(|c| *c == "size_ratio").unwrap();
-    let last_row = csv.lines().last().unwrap().split(',').nth(column).unwrap();
-    assert_eq!(last_row.parse::<f64>().unwrap(), last.size_ratio);
+    let ratios = csv_column(&csv, "size_ratio");
+    assert_eq!(
+        ratios.last().unwrap().parse::<f64>().unwrap(),
+        last.size_ratio
+    );
 
     // A halted run is finished: resuming it loads nothing more.
     drop(run);
@@ -772,19 +766,7 @@ fn a_run_halts_at_the_pass_whose_breakage_passes_its_size_ratio() {
         compared.as_os_str(),
     ]);
     let table = std::fs::read_to_string(compared.join("compare.csv")).unwrap();
-    let k = table
-        .lines()
-        .next()
-        .unwrap()
-        .split(',')
-        .position(|c| c == "halted")
-        .unwrap();
-    let halted: Vec<&str> = table
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').nth(k).unwrap())
-        .collect();
-    assert_eq!(halted, ["true", "false"]);
+    assert_eq!(csv_column(&table, "halted"), ["true", "false"]);
     let md = std::fs::read_to_string(compared.join("compare.md")).unwrap();
     assert_eq!(md.matches("(halted on its size ratio)").count(), 1, "{md}");
     std::fs::remove_dir_all(&base).ok();

@@ -1,8 +1,8 @@
 //! `crush compare`: several oedometer runs side by side — one table of what each
 //! measured (yield, yield/q0, C_c, the log–log slope, D, same-size contacts and the
-//! part of them between siblings) with the
-//! settings that tell them apart, and overlaid plots, among them e against σ/q0, on
-//! which the paper's Fig. 9 says the curves of different q0 coincide.
+//! part of them between siblings) with the settings that tell them apart, and overlaid
+//! plots, among them e against σ/q0, on which the paper's Fig. 9 says the curves of
+//! different q0 coincide.
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
