@@ -155,6 +155,8 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(field("particles"), last.particles as f64);
     assert_eq!(field("e_last"), last.voids_ratio);
     assert_eq!(field("sibling_fraction"), last.sibling_fraction.unwrap());
+    // The paper's slope for the volume law at m = 3.3: 1/(2b) = m/6 (eq. 23).
+    assert!((field("theory_slope") - 0.55).abs() < 1e-12);
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
 }

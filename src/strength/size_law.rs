@@ -49,4 +49,34 @@ impl SizeLaw {
     pub fn factor(&self, m: f64, d: f64, d0: f64) -> f64 {
         (d / d0).powf(-self.exponent(m))
     }
+
+    /// The slope C = 1/(2b) that the paper infers for the normal compression line
+    /// log e = log e0 − C log σ (eqs 22–23, after McDowell 2005), for Weibull modulus
+    /// `m`: m/6 under the volume law, m/4 under the surface law, 1 under Griffith's.
+    /// Infinite for b = 0, strength without a size effect.
+    pub fn compression_slope(&self, m: f64) -> f64 {
+        1.0 / (2.0 * self.exponent(m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The slopes the paper quotes for its three laws at m = 3.3 (Fig. 25: ≈ 0.55, 0.8
+    /// and 1.0) and for the moduli of Fig. 24 (m/6).
+    #[test]
+    fn compression_slope_is_one_over_twice_the_size_exponent() {
+        let slope = |law: NamedSizeLaw, m: f64| SizeLaw::Named(law).compression_slope(m);
+        assert!((slope(NamedSizeLaw::Volume, 3.3) - 0.55).abs() < 1e-12);
+        assert!((slope(NamedSizeLaw::Surface, 3.3) - 0.825).abs() < 1e-12);
+        assert_eq!(slope(NamedSizeLaw::Griffith, 3.3), 1.0);
+        for m in [1.0, 2.0, 4.0] {
+            assert!((slope(NamedSizeLaw::Volume, m) - m / 6.0).abs() < 1e-12);
+        }
+        assert_eq!(
+            SizeLaw::Exponent { exponent: 0.25 }.compression_slope(1.0),
+            2.0
+        );
+    }
 }

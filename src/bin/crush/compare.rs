@@ -1,6 +1,7 @@
 //! `crush compare`: several oedometer runs side by side — one table of what each
-//! measured (yield, yield/q0, C_c, the log–log slope, D, same-size contacts and the
-//! part of them between siblings) with the settings that tell them apart, and overlaid
+//! measured (yield, yield/q0, C_c, the log–log slope beside the paper's 1/(2b), D,
+//! same-size contacts and the part of them between siblings) with the settings that
+//! tell them apart, and overlaid
 //! plots, among them e against σ/q0, on which the paper's Fig. 9 says the curves of
 //! different q0 coincide.
 
@@ -33,6 +34,8 @@ struct Row {
     q0_mpa: f64,
     modulus: f64,
     size_law: String,
+    /// The paper's log–log slope for the run's size law, 1/(2b) (eq. 23).
+    theory_slope: f64,
     distribution: &'static str,
     fragments: usize,
     /// Where each contact force acts in the particle stress (`breakage.lever`).
@@ -139,6 +142,7 @@ fn read_row(dir: &Path) -> Result<Row> {
         q0_mpa: strength.q0 / 1e6,
         modulus: strength.modulus,
         size_law: size_law_name(&strength.size_law, strength.modulus),
+        theory_slope: strength.size_law.compression_slope(strength.modulus),
         distribution: distribution_name(strength.distribution),
         fragments: setup.breakage.mechanism.count(),
         lever: lever_name(setup.breakage.lever),
@@ -188,14 +192,14 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | fit range (MPa) | D at last σ | same-size at last σ | siblings at last σ | N | wall (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | 1/(2b) | fit range (MPa) | D at last σ | same-size at last σ | siblings at last σ | N | wall (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {} | {:.0} |",
+            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {:.3} | {} | {} | {:.1} % | {} | {} | {:.0} |",
             r.label,
             match (r.complete, r.halted) {
                 (true, _) => "",
@@ -216,6 +220,7 @@ fn markdown(rows: &[Row]) -> String {
             opt(r.yield_mpa.map(|y| y / r.q0_mpa), 3),
             opt(r.fit.map(|f| f.1), 3),
             opt(r.fit.map(|f| f.2), 3),
+            r.theory_slope,
             r.fit.map_or_else(|| "–".into(), |f| format!("{:.0}–{:.0}", f.0[0], f.0[1])),
             opt(last.fractal.as_ref().map(|f| f.dimension), 2),
             100.0 * last.same_size_fraction,
@@ -230,14 +235,14 @@ fn markdown(rows: &[Row]) -> String {
 
 fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted,sibling_fraction\n",
+        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted,sibling_fraction,theory_slope\n",
     );
     let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.label.replace(',', ";"),
             r.q0_mpa,
             r.modulus,
@@ -256,7 +261,8 @@ fn csv(rows: &[Row]) -> String {
             r.wall_s,
             r.complete,
             r.halted,
-            num(last.sibling_fraction)
+            num(last.sibling_fraction),
+            r.theory_slope
         );
     }
     s
