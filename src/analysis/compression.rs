@@ -76,26 +76,42 @@ pub struct CompressionAnalysis {
 /// How far (in e) the curve must fall below its extrapolated elastic line to have yielded.
 pub const YIELD_DEPARTURE: f64 = 0.01;
 
-/// Analyses a loading curve given as increasing stresses (Pa) and voids ratios.
+/// How large a part of the initial grains may have broken by a level for it to count
+/// as elastic in the fit of the elastic curve: 1 %. Silica sand (m = 3.3) breaks at most
+/// a few grains of 620 over its first three levels; a Weibull modulus of 1 breaks 2–6 %
+/// at the first level, and a fit through such levels follows the plastic compression
+/// and never lets the curve fall below it.
+pub const ELASTIC_BREAKAGE: f64 = 0.01;
+
+/// Analyses a loading curve given as increasing stresses (Pa), voids ratios and the
+/// part of the initial grains broken by each level (0–1; larger than 1 once fragments
+/// break again).
 ///
 /// The elastic curve is the Hertzian e = a − c σ^{2/3} (the strain of a packing of
 /// Hertzian spheres with a fixed fabric grows as σ^{2/3}), fitted over the first three
-/// levels; the yield stress is the first level that falls more than [`YIELD_DEPARTURE`]
-/// below it (robust to the steps that bursts of breakage put in a small sample, where
-/// the point of maximum curvature is not). A straight elastic line in e–log σ would bend
-/// away from the data over a decade of stress and call a strong sample yielded long
-/// before it breaks. The post-yield range runs from the level after yield to the last
-/// (at least three levels; otherwise no slopes).
-pub fn analyse_compression(stress: &[f64], e: &[f64]) -> CompressionAnalysis {
-    let n = stress.len().min(e.len());
+/// levels, or over fewer, but never fewer than two, when [`ELASTIC_BREAKAGE`] of the
+/// grains have broken by the third or the second; the yield stress is the first later
+/// level that falls more than [`YIELD_DEPARTURE`] below it (robust to the steps that
+/// bursts of breakage put in a small sample, where the point of maximum curvature is
+/// not). A straight elastic line in e–log σ would bend away from the data over a
+/// decade of stress and call a strong sample yielded long before it breaks. The
+/// post-yield range runs from the level after yield to the last (at least three
+/// levels; otherwise no slopes).
+pub fn analyse_compression(stress: &[f64], e: &[f64], broken: &[f64]) -> CompressionAnalysis {
+    let n = stress.len().min(e.len()).min(broken.len());
     let hertz: Vec<f64> = stress[..n].iter().map(|s| s.powf(2.0 / 3.0)).collect();
-    let elastic = if n >= 4 {
-        fit_line(&hertz[..3], &e[..3])
+    let elastic_levels = (0..3)
+        .find(|&k| broken.get(k).is_some_and(|&b| b >= ELASTIC_BREAKAGE))
+        .unwrap_or(3)
+        .max(2);
+    let elastic = if n > elastic_levels {
+        fit_line(&hertz[..elastic_levels], &e[..elastic_levels])
     } else {
         None
     };
-    let yield_index = elastic
-        .and_then(|f| (3..n).find(|&k| e[k] < f.intercept + f.slope * hertz[k] - YIELD_DEPARTURE));
+    let yield_index = elastic.and_then(|f| {
+        (elastic_levels..n).find(|&k| e[k] < f.intercept + f.slope * hertz[k] - YIELD_DEPARTURE)
+    });
     let mut out = CompressionAnalysis {
         yield_stress: yield_index.map(|k| stress[k]),
         fit_range: None,
@@ -151,7 +167,7 @@ mod tests {
                 }
             })
             .collect();
-        let a = analyse_compression(&stress, &e);
+        let a = analyse_compression(&stress, &e, &vec![0.0; stress.len()]);
         // 6 MPa is 0.5·log10(6/5) = 0.04 below the elastic line: the first level past yield.
         assert_eq!(a.yield_stress, Some(6e6));
         assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
@@ -176,6 +192,32 @@ mod tests {
                     }
             })
             .collect();
-        assert_eq!(analyse_compression(&stress, &e).yield_stress, Some(22e6));
+        let unbroken = vec![0.0; stress.len()];
+        assert_eq!(
+            analyse_compression(&stress, &e, &unbroken).yield_stress,
+            Some(22e6)
+        );
+    }
+
+    #[test]
+    fn a_sample_that_breaks_from_the_first_level_still_yields() {
+        // The first twelve levels of `fig13_m1_scaled.json`, seed 2 (m = 1): 37 of its
+        // 620 grains broke at 1 MPa and 131 by 3 MPa. A fit through all three levels
+        // follows their plastic compression and never lets the curve leave it; with
+        // only the first two the curve leaves it at 3 MPa.
+        let stress: Vec<f64> = (1..=12).map(|k| k as f64 * 1e6).collect();
+        let e = [
+            0.8396, 0.8235, 0.7987, 0.7865, 0.7742, 0.7715, 0.7514, 0.7494, 0.731, 0.7293, 0.7256,
+            0.7242,
+        ];
+        let broken: Vec<f64> = [37, 63, 131, 155, 228, 230, 312, 313, 445, 445, 455, 455]
+            .iter()
+            .map(|&b| b as f64 / 620.0)
+            .collect();
+        let a = analyse_compression(&stress, &e, &broken);
+        assert_eq!(a.yield_stress, Some(3e6));
+        assert_eq!(a.fit_range, Some([4e6, 12e6]));
+        let as_if_unbroken = analyse_compression(&stress, &e, &[0.0; 12]);
+        assert_eq!(as_if_unbroken.yield_stress, None);
     }
 }

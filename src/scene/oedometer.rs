@@ -258,7 +258,7 @@ impl OedometerRun {
             summary: OedometerSummary {
                 initial_voids_ratio: e0,
                 seating_stress: seating,
-                compression: analyse_compression(&[], &[]),
+                compression: analyse_compression(&[], &[], &[]),
                 stages: Vec::new(),
                 mass_error: 0.0,
                 initial_particles,
@@ -446,7 +446,7 @@ impl OedometerRun {
             self.summary.wall_time[1] = wall;
             self.summary.complete = level + 1 == all.len();
             self.summary.halted = held.halted;
-            self.summary.compression = loading_analysis(&self.summary.stages);
+            self.summary.compression = self.summary.loading_analysis();
             crate::io::write_json(&dir.join("summary.json"), &self.summary)?;
             #[cfg(feature = "plot")]
             plots::write_all(dir, &self.summary, &self.sieves, &self.gradings)?;
@@ -662,18 +662,24 @@ pub(super) fn print_progress(stages: &[Stage], levels_left: usize) {
     );
 }
 
-/// The compression analysis of the loading branch.
-pub(super) fn loading_analysis(stages: &[Stage]) -> CompressionAnalysis {
-    let mut s = Vec::new();
-    let mut e = Vec::new();
-    for st in stages {
-        if s.last().is_some_and(|&last| st.target_stress <= last) {
-            break;
+impl OedometerSummary {
+    /// The compression analysis of the loading branch of the recorded stages
+    /// ([`analyse_compression`]), as this build makes it: the same as
+    /// [`Self::compression`] for a run of this build, and what a summary written by an
+    /// older one would hold now.
+    pub fn loading_analysis(&self) -> CompressionAnalysis {
+        let (mut s, mut e, mut broken) = (Vec::new(), Vec::new(), Vec::new());
+        let grains = self.initial_particles.max(1) as f64;
+        for st in &self.stages {
+            if s.last().is_some_and(|&last| st.target_stress <= last) {
+                break;
+            }
+            s.push(st.target_stress);
+            e.push(st.voids_ratio);
+            broken.push(st.breakages as f64 / grains);
         }
-        s.push(st.target_stress);
-        e.push(st.voids_ratio);
+        analyse_compression(&s, &e, &broken)
     }
-    analyse_compression(&s, &e)
 }
 
 /// How a level was held.

@@ -9,8 +9,8 @@ use super::error::SceneError;
 #[cfg(feature = "plot")]
 use super::oedometer::plots;
 use super::oedometer::{
-    loading_analysis, past_size_ratio, print_halt, print_progress, sieves_for, stage_of, targets,
-    write_rows, CellState, Held, OedometerSummary, COMPRESSION_COLUMNS, SEATING_FRACTION,
+    past_size_ratio, print_halt, print_progress, sieves_for, stage_of, targets, write_rows,
+    CellState, Held, OedometerSummary, COMPRESSION_COLUMNS, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
@@ -102,7 +102,7 @@ pub fn run_oedometer_rapier(
     let mut summary = OedometerSummary {
         initial_voids_ratio: e0,
         seating_stress: seating,
-        compression: analyse_compression(&[], &[]),
+        compression: analyse_compression(&[], &[], &[]),
         stages: Vec::new(),
         mass_error: 0.0,
         initial_particles: p.len(),
@@ -151,7 +151,7 @@ pub fn run_oedometer_rapier(
         summary.wall_time[1] = wall;
         summary.complete = level + 1 == all.len();
         summary.halted = held.halted;
-        summary.compression = loading_analysis(&summary.stages);
+        summary.compression = summary.loading_analysis();
         crate::io::write_json(&dir.join("summary.json"), &summary)?;
         #[cfg(feature = "plot")]
         plots::write_all(dir, &summary, &sieves, &gradings)?;

@@ -133,7 +133,8 @@ fn read_run_files(dir: &Path) -> Result<RecordedRun> {
 
 fn read_row(dir: &Path) -> Result<Row> {
     let RecordedRun { setup, summary, .. } = read_run(dir)?;
-    let c = &summary.compression;
+    // Analysed again, so that runs recorded by older builds are read by today's rules.
+    let c = summary.loading_analysis();
     let strength = &setup.strength;
     Ok(Row {
         label: dir

@@ -213,9 +213,13 @@ fn loading_curve(s: &OedometerSummary) -> Vec<(f64, f64)> {
 fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Result<[f64; 2]> {
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for s in runs {
-        let start = s.compression.fit_range.map(|r| r[0]).with_context(|| {
-            "a run has no post-yield range yet; give --fit-range-mpa".to_string()
-        })?;
+        let start = s
+            .loading_analysis()
+            .fit_range
+            .map(|r| r[0])
+            .with_context(|| {
+                "a run has no post-yield range yet; give --fit-range-mpa".to_string()
+            })?;
         let end = loading_curve(s).last().map_or(f64::NEG_INFINITY, |p| p.0);
         lo = lo.max(start);
         hi = hi.min(end);
