@@ -83,35 +83,34 @@ pub const YIELD_DEPARTURE: f64 = 0.01;
 /// and never lets the curve fall below it.
 pub const ELASTIC_BREAKAGE: f64 = 0.01;
 
-/// Analyses a loading curve given as increasing stresses (Pa), voids ratios and the
-/// part of the initial grains broken by each level (0–1; larger than 1 once fragments
-/// break again).
+/// Analyses a loading curve: the state before the first level, `initial` = [seating
+/// stress (Pa), voids ratio there], then the recorded levels as increasing stresses
+/// (Pa), voids ratios and the part of the initial grains broken by each (0–1; more
+/// than 1 once fragments break again).
 ///
 /// The elastic curve is the Hertzian e = a − c σ^{2/3} (the strain of a packing of
 /// Hertzian spheres with a fixed fabric grows as σ^{2/3}), fitted over the first three
-/// levels, or over fewer, but never fewer than two, when [`ELASTIC_BREAKAGE`] of the
-/// grains have broken by the third or the second; the yield stress is the first later
-/// level that falls more than [`YIELD_DEPARTURE`] below it (robust to the steps that
-/// bursts of breakage put in a small sample, where the point of maximum curvature is
-/// not). A straight elastic line in e–log σ would bend away from the data over a
-/// decade of stress and call a strong sample yielded long before it breaks. The
-/// post-yield range runs from the level after yield to the last (at least three
-/// levels; otherwise no slopes).
-pub fn analyse_compression(stress: &[f64], e: &[f64], broken: &[f64]) -> CompressionAnalysis {
+/// levels, or the first two when [`ELASTIC_BREAKAGE`] of the grains have broken by the
+/// third. When that leaves fewer than two elastic levels (a Weibull modulus of 1), the
+/// curve runs through the initial state and the first level instead. The yield stress
+/// is the first later level that falls more than [`YIELD_DEPARTURE`] below it (robust
+/// to the steps that bursts of breakage put in a small sample, where the point of
+/// maximum curvature is not). A straight elastic line in e–log σ would bend away from
+/// the data over a decade of stress and call a strong sample yielded long before it
+/// breaks. The post-yield range runs from the level after yield to the last (at least
+/// three levels; otherwise no slopes).
+pub fn analyse_compression(
+    initial: [f64; 2],
+    stress: &[f64],
+    e: &[f64],
+    broken: &[f64],
+) -> CompressionAnalysis {
     let n = stress.len().min(e.len()).min(broken.len());
     let hertz: Vec<f64> = stress[..n].iter().map(|s| s.powf(2.0 / 3.0)).collect();
-    let elastic_levels = (0..3)
-        .find(|&k| broken.get(k).is_some_and(|&b| b >= ELASTIC_BREAKAGE))
-        .unwrap_or(3)
-        .max(2);
-    let elastic = if n > elastic_levels {
-        fit_line(&hertz[..elastic_levels], &e[..elastic_levels])
-    } else {
-        None
-    };
-    let yield_index = elastic.and_then(|f| {
-        (elastic_levels..n).find(|&k| e[k] < f.intercept + f.slope * hertz[k] - YIELD_DEPARTURE)
-    });
+    let yield_index =
+        elastic_curve(initial, &hertz, &e[..n], &broken[..n]).and_then(|(f, first)| {
+            (first..n).find(|&k| e[k] < f.intercept + f.slope * hertz[k] - YIELD_DEPARTURE)
+        });
     let mut out = CompressionAnalysis {
         yield_stress: yield_index.map(|k| stress[k]),
         fit_range: None,
@@ -131,6 +130,32 @@ pub fn analyse_compression(stress: &[f64], e: &[f64], broken: &[f64]) -> Compres
     out
 }
 
+/// The elastic curve of [`analyse_compression`] as a line in σ^{2/3} (`hertz`), and the
+/// first level after the points it was fitted through; `None` without a level after
+/// them.
+fn elastic_curve(
+    initial: [f64; 2],
+    hertz: &[f64],
+    e: &[f64],
+    broken: &[f64],
+) -> Option<(LineFit, usize)> {
+    let n = hertz.len();
+    let levels = (0..3)
+        .find(|&k| broken.get(k).is_some_and(|&b| b >= ELASTIC_BREAKAGE))
+        .unwrap_or(3);
+    if levels >= 2 {
+        return (n > levels)
+            .then(|| fit_line(&hertz[..levels], &e[..levels]))
+            .flatten()
+            .map(|f| (f, levels));
+    }
+    if n < 2 {
+        return None;
+    }
+    let x = [initial[0].powf(2.0 / 3.0), hertz[0]];
+    fit_line(&x, &[initial[1], e[0]]).map(|f| (f, 1))
+}
+
 /// The fits of e and of log₁₀e on log₁₀σ through every given level (stresses in Pa):
 /// C_c is minus the first slope, the log–log slope minus the second. `None` with fewer
 /// than three levels or a voids ratio that is not positive.
@@ -147,6 +172,9 @@ pub fn compression_slopes(stress: &[f64], e: &[f64]) -> Option<(LineFit, LineFit
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The state before the first level of the synthetic curves: 10 kPa on the curve.
+    const SEATED: [f64; 2] = [1e4, 0.84 - 0.006 * 0.046_415_888_336_127_79];
 
     /// The Hertzian elastic curve e = 0.84 − 0.006 (σ/MPa)^{2/3}.
     fn elastic(s: f64) -> f64 {
@@ -167,7 +195,7 @@ mod tests {
                 }
             })
             .collect();
-        let a = analyse_compression(&stress, &e, &vec![0.0; stress.len()]);
+        let a = analyse_compression(SEATED, &stress, &e, &vec![0.0; stress.len()]);
         // 6 MPa is 0.5·log10(6/5) = 0.04 below the elastic line: the first level past yield.
         assert_eq!(a.yield_stress, Some(6e6));
         assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
@@ -194,17 +222,18 @@ mod tests {
             .collect();
         let unbroken = vec![0.0; stress.len()];
         assert_eq!(
-            analyse_compression(&stress, &e, &unbroken).yield_stress,
+            analyse_compression(SEATED, &stress, &e, &unbroken).yield_stress,
             Some(22e6)
         );
     }
 
     #[test]
     fn a_sample_that_breaks_from_the_first_level_still_yields() {
-        // The first twelve levels of `fig13_m1_scaled.json`, seed 2 (m = 1): 37 of its
-        // 620 grains broke at 1 MPa and 131 by 3 MPa. A fit through all three levels
-        // follows their plastic compression and never lets the curve leave it; with
-        // only the first two the curve leaves it at 3 MPa.
+        // The first twelve levels of `fig13_m1_scaled.json`, seed 2 (m = 1), seated at
+        // e0 = 0.8467: 37 of its 620 grains broke at 1 MPa and 131 by 3 MPa. A fit
+        // through the three levels follows their plastic compression and never lets
+        // the curve leave it; the curve through the seated state and 1 MPa is left at
+        // 2 MPa, where 0.0235 more voids than at 1 MPa have gone.
         let stress: Vec<f64> = (1..=12).map(|k| k as f64 * 1e6).collect();
         let e = [
             0.8396, 0.8235, 0.7987, 0.7865, 0.7742, 0.7715, 0.7514, 0.7494, 0.731, 0.7293, 0.7256,
@@ -214,10 +243,11 @@ mod tests {
             .iter()
             .map(|&b| b as f64 / 620.0)
             .collect();
-        let a = analyse_compression(&stress, &e, &broken);
-        assert_eq!(a.yield_stress, Some(3e6));
-        assert_eq!(a.fit_range, Some([4e6, 12e6]));
-        let as_if_unbroken = analyse_compression(&stress, &e, &[0.0; 12]);
+        let seated = [1e4, 0.8467];
+        let a = analyse_compression(seated, &stress, &e, &broken);
+        assert_eq!(a.yield_stress, Some(2e6));
+        assert_eq!(a.fit_range, Some([3e6, 12e6]));
+        let as_if_unbroken = analyse_compression(seated, &stress, &e, &[0.0; 12]);
         assert_eq!(as_if_unbroken.yield_stress, None);
     }
 }

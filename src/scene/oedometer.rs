@@ -258,7 +258,7 @@ impl OedometerRun {
             summary: OedometerSummary {
                 initial_voids_ratio: e0,
                 seating_stress: seating,
-                compression: analyse_compression(&[], &[], &[]),
+                compression: analyse_compression([0.0; 2], &[], &[], &[]),
                 stages: Vec::new(),
                 mass_error: 0.0,
                 initial_particles,
@@ -678,7 +678,12 @@ impl OedometerSummary {
             e.push(st.voids_ratio);
             broken.push(st.breakages as f64 / grains);
         }
-        analyse_compression(&s, &e, &broken)
+        analyse_compression(
+            [self.seating_stress, self.initial_voids_ratio],
+            &s,
+            &e,
+            &broken,
+        )
     }
 }
 

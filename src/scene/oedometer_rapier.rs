@@ -102,7 +102,7 @@ pub fn run_oedometer_rapier(
     let mut summary = OedometerSummary {
         initial_voids_ratio: e0,
         seating_stress: seating,
-        compression: analyse_compression(&[], &[], &[]),
+        compression: analyse_compression([0.0; 2], &[], &[], &[]),
         stages: Vec::new(),
         mass_error: 0.0,
         initial_particles: p.len(),
