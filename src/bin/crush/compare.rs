@@ -1,9 +1,10 @@
 //! `crush compare`: several oedometer runs side by side — one table of what each
 //! measured (yield, yield/q0, C_c, the log–log slope beside the paper's 1/(2b), D,
 //! same-size contacts and the part of them between siblings) with the settings that
-//! tell them apart, and overlaid
-//! plots, among them e against σ/q0, on which the paper's Fig. 9 says the curves of
-//! different q0 coincide.
+//! tell them apart, and overlaid plots, among them e against σ/q0, on which the
+//! paper's Fig. 9 says the curves of different q0 coincide. Each run's compression
+//! line is analysed again from its recorded levels, so that a run of an older build
+//! is read by this build's rules.
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
