@@ -57,7 +57,8 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
 }
 
 /// What the compression line says, over the post-yield linear range.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The default is the analysis of a curve with no level yet: nothing known.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CompressionAnalysis {
     /// Yield stress (Pa): where e leaves its elastic line by more than [`YIELD_DEPARTURE`].
     pub yield_stress: Option<f64>,
@@ -143,17 +144,14 @@ fn elastic_curve(
     let levels = (0..3)
         .find(|&k| broken.get(k).is_some_and(|&b| b >= ELASTIC_BREAKAGE))
         .unwrap_or(3);
-    if levels >= 2 {
-        return (n > levels)
-            .then(|| fit_line(&hertz[..levels], &e[..levels]))
-            .flatten()
-            .map(|f| (f, levels));
+    if levels >= 2 && n > levels {
+        fit_line(&hertz[..levels], &e[..levels]).map(|f| (f, levels))
+    } else if levels < 2 && n > 1 {
+        let x = [initial[0].powf(2.0 / 3.0), hertz[0]];
+        fit_line(&x, &[initial[1], e[0]]).map(|f| (f, 1))
+    } else {
+        None
     }
-    if n < 2 {
-        return None;
-    }
-    let x = [initial[0].powf(2.0 / 3.0), hertz[0]];
-    fit_line(&x, &[initial[1], e[0]]).map(|f| (f, 1))
 }
 
 /// The fits of e and of log₁₀e on log₁₀σ through every given level (stresses in Pa):
@@ -173,12 +171,14 @@ pub fn compression_slopes(stress: &[f64], e: &[f64]) -> Option<(LineFit, LineFit
 mod tests {
     use super::*;
 
-    /// The state before the first level of the synthetic curves: 10 kPa on the curve.
-    const SEATED: [f64; 2] = [1e4, 0.84 - 0.006 * 0.046_415_888_336_127_79];
-
     /// The Hertzian elastic curve e = 0.84 − 0.006 (σ/MPa)^{2/3}.
     fn elastic(s: f64) -> f64 {
         0.84 - 0.006 * (s / 1e6).powf(2.0 / 3.0)
+    }
+
+    /// The state before the first level of the synthetic curves: 10 kPa on the curve.
+    fn seated() -> [f64; 2] {
+        [1e4, elastic(1e4)]
     }
 
     #[test]
@@ -195,7 +195,7 @@ mod tests {
                 }
             })
             .collect();
-        let a = analyse_compression(SEATED, &stress, &e, &vec![0.0; stress.len()]);
+        let a = analyse_compression(seated(), &stress, &e, &vec![0.0; stress.len()]);
         // 6 MPa is 0.5·log10(6/5) = 0.04 below the elastic line: the first level past yield.
         assert_eq!(a.yield_stress, Some(6e6));
         assert!((a.compression_index.unwrap() - 0.5).abs() < 1e-9);
@@ -222,7 +222,7 @@ mod tests {
             .collect();
         let unbroken = vec![0.0; stress.len()];
         assert_eq!(
-            analyse_compression(SEATED, &stress, &e, &unbroken).yield_stress,
+            analyse_compression(seated(), &stress, &e, &unbroken).yield_stress,
             Some(22e6)
         );
     }

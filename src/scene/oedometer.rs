@@ -258,7 +258,7 @@ impl OedometerRun {
             summary: OedometerSummary {
                 initial_voids_ratio: e0,
                 seating_stress: seating,
-                compression: analyse_compression([0.0; 2], &[], &[], &[]),
+                compression: CompressionAnalysis::default(),
                 stages: Vec::new(),
                 mass_error: 0.0,
                 initial_particles,
@@ -668,22 +668,31 @@ impl OedometerSummary {
     /// [`Self::compression`] for a run of this build, and what a summary written by an
     /// older one would hold now.
     pub fn loading_analysis(&self) -> CompressionAnalysis {
-        let (mut s, mut e, mut broken) = (Vec::new(), Vec::new(), Vec::new());
+        let loading = self.loading_stages();
         let grains = self.initial_particles.max(1) as f64;
-        for st in &self.stages {
-            if s.last().is_some_and(|&last| st.target_stress <= last) {
-                break;
-            }
-            s.push(st.target_stress);
-            e.push(st.voids_ratio);
-            broken.push(st.breakages as f64 / grains);
-        }
+        let s: Vec<f64> = loading.iter().map(|st| st.target_stress).collect();
+        let e: Vec<f64> = loading.iter().map(|st| st.voids_ratio).collect();
+        let broken: Vec<f64> = loading
+            .iter()
+            .map(|st| st.breakages as f64 / grains)
+            .collect();
         analyse_compression(
             [self.seating_stress, self.initial_voids_ratio],
             &s,
             &e,
             &broken,
         )
+    }
+
+    /// The loading branch: the recorded stages up to the first whose target stress does
+    /// not rise above the one before (where unloading begins).
+    pub fn loading_stages(&self) -> &[Stage] {
+        let n = self
+            .stages
+            .windows(2)
+            .position(|w| w[1].target_stress <= w[0].target_stress)
+            .map_or(self.stages.len(), |k| k + 1);
+        &self.stages[..n]
     }
 }
 

@@ -14,7 +14,7 @@ use super::oedometer::{
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
-use crate::analysis::{analyse_compression, percent_passing, voids_ratio};
+use crate::analysis::{percent_passing, voids_ratio, CompressionAnalysis};
 use crate::contacts::Partner;
 use crate::io::Table;
 use crate::rapier::convert::to_rapier;
@@ -102,7 +102,7 @@ pub fn run_oedometer_rapier(
     let mut summary = OedometerSummary {
         initial_voids_ratio: e0,
         seating_stress: seating,
-        compression: analyse_compression([0.0; 2], &[], &[], &[]),
+        compression: CompressionAnalysis::default(),
         stages: Vec::new(),
         mass_error: 0.0,
         initial_particles: p.len(),

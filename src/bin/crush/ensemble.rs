@@ -198,14 +198,8 @@ fn seed_pairs(reference: &[u64], candidate: &[u64]) -> Vec<(usize, usize)> {
 
 /// (target stress, e) of the loading branch: the levels up to the first decrease.
 fn loading_curve(s: &OedometerSummary) -> Vec<(f64, f64)> {
-    let mut last = f64::NEG_INFINITY;
-    s.stages
+    s.loading_stages()
         .iter()
-        .take_while(|st| {
-            let rising = st.target_stress > last;
-            last = st.target_stress;
-            rising
-        })
         .map(|st| (st.target_stress, st.voids_ratio))
         .collect()
 }
