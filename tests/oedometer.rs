@@ -31,6 +31,61 @@ fn prepare(s: &Scenario, setup: &OedometerSetup) -> OedometerRun {
     .unwrap()
 }
 
+/// `sample.seated_voids_ratio`: the frictionless compaction at the seating stress is
+/// refused below the voids ratio where the packing jams and above the one where it first
+/// carries the seating stress, each error naming the field and the voids ratio found.
+/// Near the jamming point, where the paper's 0.82 lies in its cell, the seated sample
+/// ends within 0.001 of the voids ratio asked for; further from it the frictional
+/// seating that follows compacts it a little more, never past the jamming point.
+#[test]
+fn a_seated_voids_ratio_is_reached_inside_what_compaction_can_do() {
+    // A cell tall enough that radius expansion leaves the packing loose: it is
+    // compacted from first contact to where it jams.
+    let (s, mut setup) = small_setup();
+    setup.sample.initial_voids_ratio = Some(1.0);
+    let mut refusal = |asked: f64, says: &str| -> f64 {
+        setup.sample.seated_voids_ratio = Some(asked);
+        let run = OedometerRun::prepare(
+            &setup,
+            s.common.dem_config(),
+            s.common.friction.wall,
+            s.common.seed,
+            false,
+        );
+        let msg = run
+            .err()
+            .expect("this voids ratio cannot be reached")
+            .to_string();
+        assert!(msg.contains("sample.seated_voids_ratio"), "{msg}");
+        msg.split(says)
+            .nth(1)
+            .and_then(|rest| rest.split([' ', ',']).next())
+            .and_then(|e| e.parse().ok())
+            .unwrap_or_else(|| panic!("no voids ratio after \"{says}\" in: {msg}"))
+    };
+    let jammed = refusal(0.3, "jammed at e = ");
+    let first = refusal(2.0, "Pa at e = ");
+    assert!(
+        jammed < first - 0.005,
+        "frictionless creep should pack denser than {first:.4}: jammed at {jammed:.4}"
+    );
+    let mut seated_for = |fraction: f64| {
+        let asked = jammed + fraction * (first - jammed);
+        setup.sample.seated_voids_ratio = Some(asked);
+        (asked, prepare(&s, &setup).summary().initial_voids_ratio)
+    };
+    let (near, seated) = seated_for(0.1);
+    assert!(
+        (seated - near).abs() < 1e-3,
+        "asked for e0 = {near:.4} (first carried {first:.4}, jammed {jammed:.4}), seated at {seated:.4}"
+    );
+    let (far, seated) = seated_for(0.5);
+    assert!(
+        jammed <= seated && seated <= far,
+        "asked for e0 = {far:.4} (jammed {jammed:.4}), seated at {seated:.4}"
+    );
+}
+
 /// Runs the `crush` binary.
 fn run_crush(args: &[&std::ffi::OsStr]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_crush"))

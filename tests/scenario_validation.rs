@@ -388,9 +388,6 @@ fn a_halt_size_ratio_must_lie_above_the_samples_own() {
     assert!(msg.contains("2.307"), "{msg}");
 }
 
-/// Every file in `scenarios/` parses and validates, and `scenarios/README.md` names it:
-/// the figure files are run only in long sessions, so a field renamed in the library
-/// must fail here rather than at the start of an hour-long run.
 /// The single-particle scene runs without gravity, so a scenario that asks for one is
 /// refused rather than silently run without it.
 #[test]
@@ -412,6 +409,9 @@ fn a_single_particle_test_refuses_gravity() {
     with_gravity("[0, 0, 0]").expect("zero gravity is what the scene runs");
 }
 
+/// Every file in `scenarios/` parses and validates, and `scenarios/README.md` names it:
+/// the figure files are run only in long sessions, so a field renamed in the library
+/// must fail here rather than at the start of an hour-long run.
 #[test]
 fn every_scenario_file_is_valid_and_named_in_the_readme() {
     let (dir, readme) = (scenarios_dir(), scenario_text("README.md"));
@@ -432,4 +432,23 @@ fn every_scenario_file_is_valid_and_named_in_the_readme() {
         files += 1;
     }
     assert!(files > 0, "no scenario files in {}", dir.display());
+}
+
+/// A seated voids ratio, the target of the frictionless compaction at the seating
+/// stress, is a positive number, named when it is not.
+#[test]
+fn a_seated_voids_ratio_must_be_positive() {
+    let seated = scenario_text("silica_sand_scaled_seated.json");
+    let setup = Scenario::from_json(&seated)
+        .and_then(|s| s.oedometer_setup())
+        .unwrap();
+    assert_eq!(setup.sample.seated_voids_ratio, Some(0.82));
+    let from = "\"seated_voids_ratio\": 0.82";
+    assert!(seated.contains(from), "test setup: {from}");
+    for bad in ["0", "-0.1"] {
+        let text = seated.replacen(from, &format!("\"seated_voids_ratio\": {bad}"), 1);
+        let (field, msg) = error_of(&text);
+        assert_eq!(field, "sample.seated_voids_ratio", "{msg}");
+        assert!(msg.contains("positive"), "{msg}");
+    }
 }

@@ -53,6 +53,18 @@ pub struct SampleSpec {
     /// cell is shortened to give it. Default: expand to fill `oedometer.height`.
     #[serde(default)]
     pub initial_voids_ratio: Option<f64>,
+    /// Voids ratio to compact the seated sample to. Radius expansion and seating with
+    /// the loading friction come to rest near e = 0.84 in the paper's cell (620 grains
+    /// of 2 mm, 30 mm across), above its Table 1's 0.82, whatever voids ratio the cell
+    /// was shortened to (0.78–0.82 all seat at 0.838–0.841): a tighter cell only locks
+    /// forces in, which the seating lets out. With this set, the platen is first seated
+    /// with frictionless grains, which slide into the voids under the seating stress,
+    /// until e falls to this value, and only then is the loading friction switched on.
+    /// It must lie between where the frictionless packing jams (e = 0.807 in the paper's
+    /// cell) and where it first carries the seating stress; near the jamming point the
+    /// seated e0 ends within 0.001 of it (0.8198 for 0.82), further away the frictional
+    /// seating compacts it a little more. Default: no compaction.
+    pub seated_voids_ratio: Option<f64>,
 }
 
 /// `breakage`: when and how particles break.
@@ -279,6 +291,9 @@ impl OedometerSpec {
         }
         if let Some(e) = s.initial_voids_ratio {
             positive("sample.initial_voids_ratio", e)?;
+        }
+        if let Some(e) = s.seated_voids_ratio {
+            positive("sample.seated_voids_ratio", e)?;
         }
         if largest >= g.diameter || largest >= g.height {
             return Err(ScenarioError::invalid(

@@ -9,6 +9,14 @@ pub enum SceneError {
     /// the stiffness and speeds present, or the input was unphysical.
     #[error("numerical instability: {0}")]
     Unstable(String),
+    /// The sample could not be prepared as its scenario asks.
+    #[error("sample preparation cannot meet {field}: {reason}")]
+    Preparation {
+        /// The scenario field that asked for it.
+        field: &'static str,
+        /// What the packing did instead.
+        reason: String,
+    },
     /// A checkpoint could not be read back.
     #[error("cannot resume from {path}: {reason}")]
     Checkpoint {

@@ -1,7 +1,8 @@
 //! Sample preparation for the oedometer: particle sizes from the sample specification,
 //! random insertion at a low solid fraction, radius expansion to full size (Itasca 2005),
-//! and seating of the top platen at a small stress, giving a dense random packing with
-//! no locked-in forces.
+//! optionally a frictionless compaction under the seating stress down to a chosen voids
+//! ratio, and seating of the top platen at a small stress with the loading friction,
+//! giving a dense random packing with no locked-in forces.
 
 use super::error::SceneError;
 use crate::contact_law::Damping;
@@ -66,8 +67,10 @@ pub fn platen_height(dem: &DemSolver, platen: usize) -> f64 {
 
 /// Builds and prepares the sample. `config` is the loading configuration (friction,
 /// damping, time step). Radius expansion runs frictionless (or at the sample's
-/// preparation friction) with local damping 0.7 in the closed cell; the platen is then
-/// seated at `seating_stress` (Pa) with the loading friction.
+/// preparation friction) with local damping 0.7 in the closed cell; if the sample asks
+/// for a `seated_voids_ratio`, the platen then compacts the frictionless packing at
+/// `seating_stress` (Pa) down to it; finally the platen is seated at `seating_stress`
+/// with the loading friction.
 pub fn prepare_oedometer<R: Rng>(
     setup: &OedometerSetup,
     config: DemConfig,
@@ -123,6 +126,9 @@ pub fn prepare_oedometer<R: Rng>(
         radius,
     }));
     expand_radii(&mut dem, start_scale)?;
+    if let Some(target) = setup.sample.seated_voids_ratio {
+        compact_frictionless(&mut dem, platen, area, seating_stress, solid, target)?;
+    }
     // Seat with the loading friction: a frictionless packing would creep under the
     // platen towards random close packing, far denser than the paper's e0 = 0.82.
     dem.set_config(config);
@@ -161,6 +167,18 @@ pub fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneEr
     Ok(())
 }
 
+/// Platen speed limit while seating (m/s).
+const SEATING_SPEED: f64 = 0.05;
+/// Steps between the seating loops' checks of the platen.
+const SEATING_BLOCK: usize = 500;
+/// Blocks after which seating gives up.
+const SEATING_BLOCKS: usize = 2000;
+/// Relative error of the platen force (N) accepted as seated.
+const SEATING_TOLERANCE: f64 = 0.02;
+/// How far below `sample.seated_voids_ratio` a packing may first carry the seating
+/// stress and still count as compacted to it.
+const SEATED_VOIDS_TOLERANCE: f64 = 1e-3;
+
 /// Lowers the top platen until it carries `stress` (Pa) at rest.
 fn seat_platen(
     dem: &mut DemSolver,
@@ -169,17 +187,12 @@ fn seat_platen(
     stress: f64,
 ) -> Result<(), SceneError> {
     let target = stress * area;
-    let v_max = 0.05;
-    for _ in 0..2000 {
+    for _ in 0..SEATING_BLOCKS {
         let h0 = platen_height(dem, platen);
-        for _ in 0..500 {
-            let f = dem.walls()[platen].force.z;
-            let v = v_max * ((target - f) / target).clamp(-1.0, 1.0);
-            dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -v);
-            dem.step();
+        for _ in 0..SEATING_BLOCK {
+            servo_step(dem, platen, target);
         }
-        let f = dem.walls()[platen].force.z;
-        if (f / target - 1.0).abs() < 0.02 && (platen_height(dem, platen) - h0).abs() < 1e-9 {
+        if seated(dem, platen, target, h0) {
             dem.walls_mut()[platen].velocity = Vector::zeros();
             return Ok(());
         }
@@ -187,6 +200,91 @@ fn seat_platen(
     Err(SceneError::Unstable(format!(
         "the platen did not seat at {stress:.3e} Pa during preparation"
     )))
+}
+
+/// Seats the platen at `stress` (Pa) with frictionless grains, which slide into the
+/// voids, until the voids ratio (the gap over the solid volume `solid`, m³) falls to
+/// `target`. A packing that comes to rest above `target` has jammed, and one that first
+/// carries the stress already below `target` cannot be loosened by compaction: both are
+/// errors naming `sample.seated_voids_ratio` and the voids ratio found.
+fn compact_frictionless(
+    dem: &mut DemSolver,
+    platen: usize,
+    area: f64,
+    stress: f64,
+    solid: f64,
+    target: f64,
+) -> Result<(), SceneError> {
+    let frictionless = DemConfig {
+        particle_friction: 0.0,
+        ..*dem.config()
+    };
+    dem.set_config(frictionless);
+    let voids = |dem: &DemSolver| area * platen_height(dem, platen) / solid - 1.0;
+    let force = stress * area;
+    let carries =
+        |dem: &DemSolver| (dem.walls()[platen].force.z / force - 1.0).abs() < SEATING_TOLERANCE;
+    // The voids ratio at which the packing first carries the seating stress: expanded
+    // into too short a cell, it lies below `target` while its locked-in forces still
+    // hold the platen up, and it relaxes before it can be compacted.
+    let mut first_carried = None;
+    for _ in 0..SEATING_BLOCKS {
+        let h0 = platen_height(dem, platen);
+        for _ in 0..SEATING_BLOCK {
+            if carries(dem) {
+                let e = voids(dem);
+                let first = *first_carried.get_or_insert(e);
+                if e <= target {
+                    dem.walls_mut()[platen].velocity = Vector::zeros();
+                    if first < target - SEATED_VOIDS_TOLERANCE {
+                        return Err(SceneError::Preparation {
+                            field: "sample.seated_voids_ratio",
+                            reason: format!(
+                                "the frictionless packing first carried {stress:.3e} Pa at e = {first:.4}, already below the {target} asked for; compaction only makes it denser"
+                            ),
+                        });
+                    }
+                    // Held there until the grains come to rest, so that the frictional
+                    // seating that follows starts from a static packing.
+                    return settle(dem);
+                }
+            }
+            servo_step(dem, platen, force);
+        }
+        if seated(dem, platen, force, h0) {
+            return Err(SceneError::Preparation {
+                field: "sample.seated_voids_ratio",
+                reason: format!(
+                    "the frictionless packing jammed at e = {:.4} under {stress:.3e} Pa, above the {target} asked for",
+                    voids(dem)
+                ),
+            });
+        }
+    }
+    Err(SceneError::Preparation {
+        field: "sample.seated_voids_ratio",
+        reason: format!(
+            "the packing was still creeping at e = {:.4} after {} steps, above the {target} asked for",
+            voids(dem),
+            SEATING_BLOCKS * SEATING_BLOCK
+        ),
+    })
+}
+
+/// One step with the platen's speed set in proportion to how far its force (N) is from
+/// `target` (N), capped at [`SEATING_SPEED`].
+fn servo_step(dem: &mut DemSolver, platen: usize, target: f64) {
+    let f = dem.walls()[platen].force.z;
+    let v = SEATING_SPEED * ((target - f) / target).clamp(-1.0, 1.0);
+    dem.walls_mut()[platen].velocity = Vector::new(0.0, 0.0, -v);
+    dem.step();
+}
+
+/// Whether the platen carries `target` (N) within [`SEATING_TOLERANCE`] and has not
+/// moved since it was at height `h0` (m).
+fn seated(dem: &DemSolver, platen: usize, target: f64, h0: f64) -> bool {
+    let f = dem.walls()[platen].force.z;
+    (f / target - 1.0).abs() < SEATING_TOLERANCE && (platen_height(dem, platen) - h0).abs() < 1e-9
 }
 
 /// Runs until the kinetic energy is negligible.
