@@ -61,9 +61,9 @@ pub struct SampleSpec {
     /// with frictionless grains, which slide into the voids under the seating stress,
     /// until e falls to this value, and only then is the loading friction switched on.
     /// It must lie between where the frictionless packing jams (e = 0.807 in the paper's
-    /// cell) and where it first carries the seating stress; near the jamming point the
-    /// seated e0 ends within 0.001 of it (0.8198 for 0.82), further away the frictional
-    /// seating compacts it a little more. Default: no compaction.
+    /// cell) and where it first carries the seating stress. The frictional seating that
+    /// follows compacts the packing a little further, the more the further from jamming:
+    /// asked for 0.82, seeds 1–5 seat at 0.8145–0.8198. Default: no compaction.
     pub seated_voids_ratio: Option<f64>,
 }
 
