@@ -129,8 +129,8 @@ pub fn prepare_oedometer<R: Rng>(
     if let Some(target) = setup.sample.seated_voids_ratio {
         compact_frictionless(&mut dem, platen, area, seating_stress, solid, target)?;
     }
-    // Seat with the loading friction: a frictionless packing would creep under the
-    // platen towards random close packing, far denser than the paper's e0 = 0.82.
+    // Seat with the loading friction: left frictionless, the packing would go on
+    // creeping under the platen (to e = 0.807 in the paper's cell, below its 0.82).
     dem.set_config(config);
     for w in dem.walls_mut() {
         w.friction = wall_friction;
@@ -222,8 +222,6 @@ fn compact_frictionless(
     dem.set_config(frictionless);
     let voids = |dem: &DemSolver| area * platen_height(dem, platen) / solid - 1.0;
     let force = stress * area;
-    let carries =
-        |dem: &DemSolver| (dem.walls()[platen].force.z / force - 1.0).abs() < SEATING_TOLERANCE;
     // The voids ratio at which the packing first carries the seating stress: expanded
     // into too short a cell, it lies below `target` while its locked-in forces still
     // hold the platen up, and it relaxes before it can be compacted.
@@ -231,7 +229,7 @@ fn compact_frictionless(
     for _ in 0..SEATING_BLOCKS {
         let h0 = platen_height(dem, platen);
         for _ in 0..SEATING_BLOCK {
-            if carries(dem) {
+            if carries(dem, platen, force) {
                 let e = voids(dem);
                 let first = *first_carried.get_or_insert(e);
                 if e <= target {
@@ -280,11 +278,15 @@ fn servo_step(dem: &mut DemSolver, platen: usize, target: f64) {
     dem.step();
 }
 
-/// Whether the platen carries `target` (N) within [`SEATING_TOLERANCE`] and has not
-/// moved since it was at height `h0` (m).
+/// Whether the platen carries `target` (N) within [`SEATING_TOLERANCE`].
+fn carries(dem: &DemSolver, platen: usize, target: f64) -> bool {
+    (dem.walls()[platen].force.z / target - 1.0).abs() < SEATING_TOLERANCE
+}
+
+/// Whether the platen carries `target` (N) and has not moved since it was at height
+/// `h0` (m).
 fn seated(dem: &DemSolver, platen: usize, target: f64, h0: f64) -> bool {
-    let f = dem.walls()[platen].force.z;
-    (f / target - 1.0).abs() < SEATING_TOLERANCE && (platen_height(dem, platen) - h0).abs() < 1e-9
+    carries(dem, platen, target) && (platen_height(dem, platen) - h0).abs() < 1e-9
 }
 
 /// Runs until the kinetic energy is negligible.
