@@ -5,6 +5,7 @@
 //! giving a dense random packing with no locked-in forces.
 
 use super::error::SceneError;
+use crate::analysis::voids_ratio;
 use crate::contact_law::Damping;
 use crate::math::Vector;
 use crate::packing::{insert_random, CylinderRegion};
@@ -220,7 +221,7 @@ fn compact_frictionless(
         ..*dem.config()
     };
     dem.set_config(frictionless);
-    let voids = |dem: &DemSolver| area * platen_height(dem, platen) / solid - 1.0;
+    let voids = |dem: &DemSolver| voids_ratio(area, platen_height(dem, platen), solid);
     let force = stress * area;
     // The voids ratio at which the packing first carries the seating stress: expanded
     // into too short a cell, it lies below `target` while its locked-in forces still
