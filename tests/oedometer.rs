@@ -3,7 +3,7 @@
 
 use rapier_crush::scenario::OedometerSetup;
 use rapier_crush::scenario::Scenario;
-use rapier_crush::scene::{run_oedometer, OedometerRun};
+use rapier_crush::scene::{run_oedometer, OedometerRun, SceneError};
 
 const SMALL: &str = r#"{
   "kind": "oedometer",
@@ -52,19 +52,24 @@ fn a_seated_voids_ratio_is_reached_inside_what_compaction_can_do() {
             s.common.seed,
             false,
         );
-        let msg = run
-            .err()
-            .expect("this voids ratio cannot be reached")
-            .to_string();
-        assert!(msg.contains("sample.seated_voids_ratio"), "{msg}");
-        msg.split(says)
-            .nth(1)
-            .and_then(|rest| rest.split([' ', ',']).next())
-            .and_then(|e| e.parse().ok())
-            .unwrap_or_else(|| panic!("no voids ratio after \"{says}\" in: {msg}"))
+        match run.err().expect("this voids ratio cannot be reached") {
+            SceneError::Preparation {
+                field,
+                reason,
+                voids_ratio,
+            } => {
+                assert_eq!(field, "sample.seated_voids_ratio");
+                assert!(
+                    reason.contains(&format!("{says} at e = {voids_ratio:.4}")),
+                    "the reason should quote the voids ratio found, {voids_ratio:.4}: {reason}"
+                );
+                voids_ratio
+            }
+            other => panic!("expected a preparation error, got: {other}"),
+        }
     };
-    let jammed = refusal(0.3, "jammed at e = ");
-    let first = refusal(2.0, "Pa at e = ");
+    let jammed = refusal(0.3, "jammed");
+    let first = refusal(2.0, "Pa");
     assert!(
         jammed < first - 0.005,
         "frictionless creep should pack denser than {first:.4}: jammed at {jammed:.4}"

@@ -16,6 +16,8 @@ pub enum SceneError {
         field: &'static str,
         /// What the packing did instead.
         reason: String,
+        /// The voids ratio the packing reached instead, the one `reason` quotes.
+        voids_ratio: f64,
     },
     /// A checkpoint could not be read back.
     #[error("cannot resume from {path}: {reason}")]

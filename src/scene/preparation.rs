@@ -241,6 +241,7 @@ fn compact_frictionless(
                             reason: format!(
                                 "the frictionless packing first carried {stress:.3e} Pa at e = {first:.4}, already below the {target} asked for; compaction only makes it denser"
                             ),
+                            voids_ratio: first,
                         });
                     }
                     // Held there until the grains come to rest, so that the frictional
@@ -251,22 +252,24 @@ fn compact_frictionless(
             servo_step(dem, platen, force);
         }
         if seated(dem, platen, force, h0) {
+            let jammed = voids(dem);
             return Err(SceneError::Preparation {
                 field: "sample.seated_voids_ratio",
                 reason: format!(
-                    "the frictionless packing jammed at e = {:.4} under {stress:.3e} Pa, above the {target} asked for",
-                    voids(dem)
+                    "the frictionless packing jammed at e = {jammed:.4} under {stress:.3e} Pa, above the {target} asked for"
                 ),
+                voids_ratio: jammed,
             });
         }
     }
+    let creeping = voids(dem);
     Err(SceneError::Preparation {
         field: "sample.seated_voids_ratio",
         reason: format!(
-            "the packing was still creeping at e = {:.4} after {} steps, above the {target} asked for",
-            voids(dem),
+            "the packing was still creeping at e = {creeping:.4} after {} steps, above the {target} asked for",
             SEATING_BLOCKS * SEATING_BLOCK
         ),
+        voids_ratio: creeping,
     })
 }
 
