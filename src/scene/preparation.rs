@@ -236,13 +236,12 @@ fn compact_frictionless(
                 if e <= target {
                     dem.walls_mut()[platen].velocity = Vector::zeros();
                     if first < target - SEATED_VOIDS_TOLERANCE {
-                        return Err(SceneError::Preparation {
-                            field: "sample.seated_voids_ratio",
-                            reason: format!(
+                        return Err(unreachable_seat(
+                            first,
+                            format!(
                                 "the frictionless packing first carried {stress:.3e} Pa at e = {first:.4}, already below the {target} asked for; compaction only makes it denser"
                             ),
-                            voids_ratio: first,
-                        });
+                        ));
                     }
                     // Held there until the grains come to rest, so that the frictional
                     // seating that follows starts from a static packing.
@@ -253,24 +252,32 @@ fn compact_frictionless(
         }
         if seated(dem, platen, force, h0) {
             let jammed = voids(dem);
-            return Err(SceneError::Preparation {
-                field: "sample.seated_voids_ratio",
-                reason: format!(
+            return Err(unreachable_seat(
+                jammed,
+                format!(
                     "the frictionless packing jammed at e = {jammed:.4} under {stress:.3e} Pa, above the {target} asked for"
                 ),
-                voids_ratio: jammed,
-            });
+            ));
         }
     }
     let creeping = voids(dem);
-    Err(SceneError::Preparation {
-        field: "sample.seated_voids_ratio",
-        reason: format!(
+    Err(unreachable_seat(
+        creeping,
+        format!(
             "the packing was still creeping at e = {creeping:.4} after {} steps, above the {target} asked for",
             SEATING_BLOCKS * SEATING_BLOCK
         ),
-        voids_ratio: creeping,
-    })
+    ))
+}
+
+/// The error for a `sample.seated_voids_ratio` that compaction cannot reach: the
+/// packing came to `voids_ratio` instead, as `reason` tells.
+fn unreachable_seat(voids_ratio: f64, reason: String) -> SceneError {
+    SceneError::Preparation {
+        field: "sample.seated_voids_ratio",
+        reason,
+        voids_ratio,
+    }
 }
 
 /// One step with the platen's speed set in proportion to how far its force (N) is from
