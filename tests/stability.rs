@@ -421,6 +421,32 @@ fn a_contact_stiffening_past_the_limit_is_caught_at_the_next_step() {
     assert!(drift < 1e-9, "{drift:e}");
 }
 
+/// A raise lasts until the particle set next changes: then every inertia is recomputed
+/// from the density-scaling rule, and a sphere still pressed that deep is raised again
+/// before the next step. So `inertia_raises` counts raises, not particles: a fine that
+/// stays stiff through a level counts once for each breakage pass, which is how four
+/// fragments' 30 MPa run came to 7,241 (`docs/results.md`). The re-raise also keeps
+/// the step: it is not lowered, and the stability limit stays above it.
+#[test]
+fn a_change_of_the_particle_set_raises_a_stiff_sphere_again() {
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let t_r = rayleigh_time(1e-4, &quartz, 1.0);
+    let (mut dem, _) = squeeze(Some(2.0 * t_r));
+    let (raises, raised) = (dem.inertia_raises(), dem.particles().mass_scale[0]);
+    assert!(raised > 4.0, "test setup: the sphere must have been raised");
+    dem.particles_mut();
+    dem.prepare();
+    let again = dem.particles().mass_scale[0];
+    eprintln!(
+        "mass scale {raised:.3} before the change, {again:.3} after; raises {raises} -> {}",
+        dem.inertia_raises()
+    );
+    assert_eq!(dem.inertia_raises(), raises + 1);
+    assert!(again > 4.0, "the rule's own scale is 4; {again}");
+    assert_eq!(dem.time_step_reductions(), 0);
+    assert!(dem.dt() <= dem.stability_limit());
+}
+
 /// Raising a particle's inertia never adds momentum or energy. A 1 mm grain at 1 m/s
 /// hits a resting 1 µm fine, with the step at the grain's Rayleigh time and density
 /// scaling to it, so the fine's contact stiffens past the limit mid-collision and its

@@ -64,7 +64,9 @@ pub struct Stage {
     #[serde(default)]
     pub time_step_reductions: u64,
     /// Times during the level a particle's inertia was raised instead, because with
-    /// density scaling its contacts alone were past the limit (`dem` only).
+    /// density scaling its contacts alone were past the limit (`dem` only). Raises, not
+    /// particles: a fine that stays that stiff is raised again after each breakage pass
+    /// (see [`DemSolver::inertia_raises`]).
     #[serde(default)]
     pub inertia_raises: u64,
     /// The most particles found buried in a wall at one containment check of the level:
