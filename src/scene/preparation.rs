@@ -127,8 +127,13 @@ pub fn prepare_oedometer<R: Rng>(
         radius,
     }));
     expand_radii(&mut dem, start_scale)?;
+    let cell = Cell {
+        platen,
+        area,
+        solid,
+    };
     if let Some(target) = setup.sample.seated_voids_ratio {
-        compact_frictionless(&mut dem, platen, area, seating_stress, solid, target)?;
+        compact_frictionless(&mut dem, &cell, seating_stress, target)?;
     }
     // Seat with the loading friction: left frictionless, the packing would go on
     // creeping under the platen (to e = 0.807 in the paper's cell, below its 0.82).
@@ -136,7 +141,7 @@ pub fn prepare_oedometer<R: Rng>(
     for w in dem.walls_mut() {
         w.friction = wall_friction;
     }
-    seat_platen(&mut dem, platen, area, seating_stress)?;
+    seat_platen(&mut dem, &cell, seating_stress)?;
     settle(&mut dem)?;
     Ok(PreparedSample { dem, platen, area })
 }
@@ -180,14 +185,26 @@ const SEATING_TOLERANCE: f64 = 0.02;
 /// stress and still count as compacted to it.
 const SEATED_VOIDS_TOLERANCE: f64 = 1e-3;
 
-/// Lowers the top platen until it carries `stress` (Pa) at rest.
-fn seat_platen(
-    dem: &mut DemSolver,
+/// The cell a sample is seated in, as the seating loops measure it.
+struct Cell {
+    /// Index of the top platen.
     platen: usize,
+    /// Cross-section (m²).
     area: f64,
-    stress: f64,
-) -> Result<(), SceneError> {
-    let target = stress * area;
+    /// Solid volume of the sample (m³).
+    solid: f64,
+}
+
+impl Cell {
+    /// The voids ratio from the platen gap and the solid volume.
+    fn voids_ratio(&self, dem: &DemSolver) -> f64 {
+        voids_ratio(self.area, platen_height(dem, self.platen), self.solid)
+    }
+}
+
+/// Lowers the top platen until it carries `stress` (Pa) at rest.
+fn seat_platen(dem: &mut DemSolver, cell: &Cell, stress: f64) -> Result<(), SceneError> {
+    let (platen, target) = (cell.platen, stress * cell.area);
     for _ in 0..SEATING_BLOCKS {
         let h0 = platen_height(dem, platen);
         for _ in 0..SEATING_BLOCK {
@@ -204,16 +221,13 @@ fn seat_platen(
 }
 
 /// Seats the platen at `stress` (Pa) with frictionless grains, which slide into the
-/// voids, until the voids ratio (the gap over the solid volume `solid`, m³) falls to
-/// `target`. A packing that comes to rest above `target` has jammed, and one that first
+/// voids, until the cell's voids ratio falls to `target`. A packing that comes to rest above `target` has jammed, and one that first
 /// carries the stress already below `target` cannot be loosened by compaction: both are
 /// errors naming `sample.seated_voids_ratio` and the voids ratio found.
 fn compact_frictionless(
     dem: &mut DemSolver,
-    platen: usize,
-    area: f64,
+    cell: &Cell,
     stress: f64,
-    solid: f64,
     target: f64,
 ) -> Result<(), SceneError> {
     let frictionless = DemConfig {
@@ -221,8 +235,7 @@ fn compact_frictionless(
         ..*dem.config()
     };
     dem.set_config(frictionless);
-    let voids = |dem: &DemSolver| voids_ratio(area, platen_height(dem, platen), solid);
-    let force = stress * area;
+    let (platen, force) = (cell.platen, stress * cell.area);
     // The voids ratio at which the packing first carries the seating stress: expanded
     // into too short a cell, it lies below `target` while its locked-in forces still
     // hold the platen up, and it relaxes before it can be compacted.
@@ -231,7 +244,7 @@ fn compact_frictionless(
         let h0 = platen_height(dem, platen);
         for _ in 0..SEATING_BLOCK {
             if carries(dem, platen, force) {
-                let e = voids(dem);
+                let e = cell.voids_ratio(dem);
                 let first = *first_carried.get_or_insert(e);
                 if e <= target {
                     dem.walls_mut()[platen].velocity = Vector::zeros();
@@ -251,7 +264,7 @@ fn compact_frictionless(
             servo_step(dem, platen, force);
         }
         if seated(dem, platen, force, h0) {
-            let jammed = voids(dem);
+            let jammed = cell.voids_ratio(dem);
             return Err(unreachable_seat(
                 jammed,
                 format!(
@@ -260,7 +273,7 @@ fn compact_frictionless(
             ));
         }
     }
-    let creeping = voids(dem);
+    let creeping = cell.voids_ratio(dem);
     Err(unreachable_seat(
         creeping,
         format!(
