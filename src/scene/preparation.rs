@@ -221,9 +221,10 @@ fn seat_platen(dem: &mut DemSolver, cell: &Cell, stress: f64) -> Result<(), Scen
 }
 
 /// Seats the platen at `stress` (Pa) with frictionless grains, which slide into the
-/// voids, until the cell's voids ratio falls to `target`. A packing that comes to rest above `target` has jammed, and one that first
-/// carries the stress already below `target` cannot be loosened by compaction: both are
-/// errors naming `sample.seated_voids_ratio` and the voids ratio found.
+/// voids, until the cell's voids ratio falls to `target`. A packing that comes to rest
+/// above `target` has jammed, and one that first carries the stress already below
+/// `target` cannot be loosened by compaction: both are errors naming
+/// `sample.seated_voids_ratio` and the voids ratio found.
 fn compact_frictionless(
     dem: &mut DemSolver,
     cell: &Cell,
