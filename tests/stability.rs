@@ -434,6 +434,7 @@ fn a_change_of_the_particle_set_raises_a_stiff_sphere_again() {
     let (mut dem, _) = squeeze(Some(2.0 * t_r));
     let (raises, raised) = (dem.inertia_raises(), dem.particles().mass_scale[0]);
     assert!(raised > 4.0, "test setup: the sphere must have been raised");
+    // Only marks the particle set changed, as a breakage pass does.
     dem.particles_mut();
     dem.prepare();
     let again = dem.particles().mass_scale[0];

@@ -306,9 +306,9 @@ impl DemSolver {
     /// How often a particle's inertia has been raised past its density scaling because
     /// its contacts alone would have put the stability limit below the step (see
     /// [`DemConfig::density_scaling`](crate::DemConfig::density_scaling)). A count of
-    /// raises, not of particles: a raise lasts until the particle set next changes,
-    /// when every inertia is recomputed from the rule, so a sphere still pressed that
-    /// deep is raised again then.
+    /// raises, not of particles: a raise lasts until the particle set or the
+    /// configuration next changes, when every inertia is recomputed from the rule, so a
+    /// sphere still pressed that deep is raised again then.
     pub fn inertia_raises(&self) -> u64 {
         self.inertia_raises
     }
