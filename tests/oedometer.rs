@@ -195,12 +195,24 @@ fn a_small_crushing_run_writes_the_contract_files() {
         .ends_with(".vtk")));
 
     // `crush compare` reads the run back: one row per directory, with the summary's
-    // numbers and yield / q0.
+    // numbers and yield / q0, and the slopes over the ranges asked for.
     let out = dir.join("compare");
+    let mpa = |s: f64| format!("{}", s / 1e6);
+    let (first, top) = (
+        mpa(summary.stages[0].target_stress),
+        mpa(last.target_stress),
+    );
+    let beyond = mpa(2.0 * last.target_stress);
     crush(&[
         "compare".as_ref(),
         dir.as_os_str(),
         dir.as_os_str(),
+        "--range-mpa".as_ref(),
+        first.as_ref(),
+        top.as_ref(),
+        "--range-mpa".as_ref(),
+        first.as_ref(),
+        beyond.as_ref(),
         "--out".as_ref(),
         out.as_os_str(),
     ]);
@@ -217,6 +229,26 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert_eq!(field("sibling_fraction"), last.sibling_fraction.unwrap());
     // The paper's slope for the volume law at m = 3.3: 1/(2b) = m/6 (eq. 23).
     assert!((field("theory_slope") - 0.55).abs() < 1e-12);
+    // Over all four levels: the least-squares slopes of e and of log10 e on log10 σ.
+    let x: Vec<f64> = summary
+        .stages
+        .iter()
+        .map(|s| s.target_stress.log10())
+        .collect();
+    let slope = |y: &[f64]| {
+        let (mx, my) = (x.iter().sum::<f64>() / 4.0, y.iter().sum::<f64>() / 4.0);
+        let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        sxy / x.iter().map(|a| (a - mx).powi(2)).sum::<f64>()
+    };
+    let e: Vec<f64> = summary.stages.iter().map(|s| s.voids_ratio).collect();
+    let log_e: Vec<f64> = e.iter().map(|v| v.log10()).collect();
+    let all = format!("{first}_{top}_mpa");
+    let cc = field(&format!("compression_index_{all}"));
+    let ll = field(&format!("log_log_slope_{all}"));
+    assert!((cc + slope(&e)).abs() < 1e-12, "C_c {cc}");
+    assert!((ll + slope(&log_e)).abs() < 1e-12, "slope {ll}");
+    // A range the run has not reached is left empty.
+    assert_eq!(text(&format!("compression_index_{first}_{beyond}_mpa")), "");
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
 }

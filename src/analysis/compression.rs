@@ -167,6 +167,49 @@ pub fn compression_slopes(stress: &[f64], e: &[f64]) -> Option<(LineFit, LineFit
     fit_line(&x, &e[..n]).zip(fit_line(&x, &log_e))
 }
 
+/// A loading curve: (target stress in Pa, voids ratio) per recorded level, in order.
+pub type Curve = [(f64, f64)];
+
+/// The compression index and log–log slope of one curve over a given stress range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RangeSlopes {
+    /// C_c = −de/dlog₁₀σ, least squares through the levels in the range.
+    pub compression_index: f64,
+    /// −dlog₁₀e/dlog₁₀σ through the same levels (eq. 22).
+    pub log_log_slope: f64,
+    /// Levels fitted.
+    pub levels: usize,
+}
+
+/// C_c and the log–log slope of `curve` through its levels inside `range` (Pa, both
+/// ends included to a relative 1e-9), the same least-squares lines as
+/// [`analyse_compression`]'s over a range chosen by the caller, so that runs that
+/// yielded at different stresses are compared over the same levels. `None` unless the
+/// curve reaches the upper end and has at least three levels inside.
+pub fn slopes_over(curve: &Curve, range: [f64; 2]) -> Option<RangeSlopes> {
+    let reaches = curve
+        .iter()
+        .any(|p| same_level(p.0, range[1]) || p.0 > range[1]);
+    if !reaches {
+        return None;
+    }
+    let inside = |s: f64| {
+        (s > range[0] || same_level(s, range[0])) && (s < range[1] || same_level(s, range[1]))
+    };
+    let (stress, e): (Vec<f64>, Vec<f64>) = curve.iter().filter(|p| inside(p.0)).copied().unzip();
+    compression_slopes(&stress, &e).map(|(cc, slope)| RangeSlopes {
+        compression_index: -cc.slope,
+        log_log_slope: -slope.slope,
+        levels: cc.points,
+    })
+}
+
+/// Whether two target stresses are the same level (relative 1e-9): levels are sums of
+/// increments, so equal levels of two runs may differ in the last bits.
+pub(crate) fn same_level(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -249,5 +292,38 @@ mod tests {
         assert_eq!(a.fit_range, Some([3e6, 12e6]));
         let as_if_unbroken = analyse_compression(seated, &stress, &e, &[0.0; 12]);
         assert_eq!(as_if_unbroken.yield_stress, None);
+    }
+
+    #[test]
+    fn slopes_over_a_range_fit_only_its_levels() {
+        // C_c = 0.2 to 10 MPa, then 0.5: e = 0.8 − 0.2 log10 σ, continued at 0.5.
+        let curve: Vec<(f64, f64)> = (1..=40)
+            .map(|k| {
+                let (s, x) = (k as f64 * 1e6, k as f64);
+                let e = if x <= 10.0 {
+                    0.8 - 0.2 * x.log10()
+                } else {
+                    0.6 - 0.5 * (x / 10.0).log10()
+                };
+                (s, e)
+            })
+            .collect();
+        let steep = slopes_over(&curve, [10e6, 30e6]).expect("covered");
+        assert_eq!(steep.levels, 21);
+        assert!((steep.compression_index - 0.5).abs() < 1e-12);
+        // A power law e ∝ σ^−0.3 is straight on log e: its slope is 0.3 over any range.
+        let power: Vec<(f64, f64)> = curve
+            .iter()
+            .map(|&(s, _)| (s, 0.9 * (s / 1e6).powf(-0.3)))
+            .collect();
+        let fit = slopes_over(&power, [12e6, 30e6]).expect("covered");
+        assert!((fit.log_log_slope - 0.3).abs() < 1e-12);
+        let flat = slopes_over(&curve, [1e6, 10e6]).expect("covered");
+        assert!((flat.compression_index - 0.2).abs() < 1e-12);
+        // A range the curve does not reach, or holding two levels, has no fit.
+        assert_eq!(slopes_over(&curve, [30e6, 50e6]), None);
+        assert_eq!(slopes_over(&curve, [29.5e6, 30.5e6]), None);
+        assert_eq!(slopes_over(&curve, [29e6, 30e6]).map(|s| s.levels), None);
+        assert_eq!(slopes_over(&curve, [28e6, 30e6]).map(|s| s.levels), Some(3));
     }
 }

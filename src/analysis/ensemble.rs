@@ -15,7 +15,7 @@
 //! numbers: their spread is smaller wherever the two paths stay alike, as before
 //! yield).
 
-use super::compression::compression_slopes;
+use super::compression::{same_level, slopes_over, Curve};
 use serde::Serialize;
 
 /// Mean, sample standard deviation and size of a set of values.
@@ -291,9 +291,6 @@ pub struct EnsembleComparison {
     pub log_log_slope: Option<Compared>,
 }
 
-/// A loading curve: (target stress in Pa, voids ratio) per recorded level, in order.
-pub type Curve = [(f64, f64)];
-
 /// Compares a reference and a candidate ensemble, each given as loading curves.
 ///
 /// Levels are matched by target stress (relative 1e-9). The slopes of each run are
@@ -327,7 +324,9 @@ pub fn compare_ensembles(
         })
         .collect();
     let fits = |runs: &[&Curve]| -> Vec<Option<(f64, f64)>> {
-        runs.iter().map(|c| slopes_over(c, fit_range)).collect()
+        runs.iter()
+            .map(|c| slopes_over(c, fit_range).map(|s| (s.compression_index, s.log_log_slope)))
+            .collect()
     };
     let (ref_fits, cand_fits) = (fits(reference), fits(candidate));
     let compared = |pick: fn((f64, f64)) -> f64| {
@@ -357,10 +356,6 @@ fn paired_values(
         .collect()
 }
 
-fn same_level(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
-}
-
 /// The target stresses, ascending, that some run of each ensemble recorded.
 fn common_levels(reference: &[&Curve], candidate: &[&Curve]) -> Vec<f64> {
     let mut stresses: Vec<f64> = reference
@@ -375,21 +370,6 @@ fn common_levels(reference: &[&Curve], candidate: &[&Curve]) -> Vec<f64> {
             .any(|c| c.iter().any(|p| same_level(p.0, s)))
     });
     stresses
-}
-
-/// C_c and the log–log slope of one run over `range`, if it covers the range.
-fn slopes_over(curve: &Curve, range: [f64; 2]) -> Option<(f64, f64)> {
-    let reaches = curve
-        .iter()
-        .any(|p| same_level(p.0, range[1]) || p.0 > range[1]);
-    if !reaches {
-        return None;
-    }
-    let inside = |s: f64| {
-        (s > range[0] || same_level(s, range[0])) && (s < range[1] || same_level(s, range[1]))
-    };
-    let (stress, e): (Vec<f64>, Vec<f64>) = curve.iter().filter(|p| inside(p.0)).copied().unzip();
-    compression_slopes(&stress, &e).map(|(cc, slope)| (-cc.slope, -slope.slope))
 }
 
 #[cfg(test)]

@@ -8,7 +8,8 @@ pub mod ensemble;
 pub mod grading;
 
 pub use compression::{
-    analyse_compression, compression_slopes, fit_line, voids_ratio, CompressionAnalysis, LineFit,
+    analyse_compression, compression_slopes, fit_line, slopes_over, voids_ratio,
+    CompressionAnalysis, Curve, LineFit, RangeSlopes,
 };
 pub use contacts::{contact_statistics, ContactStatistics, RankContacts};
 pub use ensemble::{compare_ensembles, Compared, EnsembleComparison, Verdict};

@@ -686,6 +686,15 @@ impl OedometerSummary {
         )
     }
 
+    /// (target stress in Pa, e) of every level of the loading branch, the curve
+    /// [`crate::analysis::slopes_over`] and [`crate::analysis::compare_ensembles`] read.
+    pub fn loading_curve(&self) -> Vec<(f64, f64)> {
+        self.loading_stages()
+            .iter()
+            .map(|st| (st.target_stress, st.voids_ratio))
+            .collect()
+    }
+
     /// The loading branch: the recorded stages up to the first whose target stress does
     /// not rise above the one before (where unloading begins).
     pub fn loading_stages(&self) -> &[Stage] {

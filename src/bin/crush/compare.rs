@@ -8,6 +8,7 @@
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
+use rapier_crush::analysis::{slopes_over, RangeSlopes};
 use rapier_crush::scenario::{Kind, OedometerSetup, Scenario};
 use rapier_crush::scene::{OedometerRun, OedometerSummary, Stage};
 use rapier_crush::strength::{Distribution, NamedSizeLaw, SizeLaw};
@@ -21,6 +22,13 @@ pub struct CompareArgs {
     /// Run directories (each holding scenario.json and summary.json, or a checkpoint).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+    /// A stress range (MPa) over which every run's C_c and log–log slope are fitted
+    /// again, beside each run's own post-yield range, so that runs that yielded at
+    /// different stresses are compared over the same levels; repeat for more ranges.
+    /// A run that has not reached HI, or has fewer than three levels in the range,
+    /// shows "–".
+    #[arg(long = "range-mpa", num_args = 2, value_names = ["LO", "HI"], action = clap::ArgAction::Append)]
+    pub ranges_mpa: Vec<f64>,
     /// Where to write compare.md, compare.csv and the plots.
     #[arg(long)]
     pub out: PathBuf,
@@ -46,6 +54,8 @@ struct Row {
     e0: f64,
     yield_mpa: Option<f64>,
     fit: Option<([f64; 2], f64, f64)>,
+    /// C_c and the log–log slope over each of `--range-mpa`, in order.
+    range_slopes: Vec<Option<RangeSlopes>>,
     wall_s: f64,
     complete: bool,
     /// Stopped on `loading.halt_size_ratio` before its last level.
@@ -54,20 +64,46 @@ struct Row {
 
 /// Compares the runs and writes the table and plots.
 pub fn run(args: &CompareArgs) -> Result<()> {
+    let ranges = args
+        .ranges_mpa
+        .chunks(2)
+        .map(|r| stress_range("--range-mpa", r))
+        .collect::<Result<Vec<_>>>()?;
     let rows = args
         .dirs
         .iter()
-        .map(|d| read_row(d))
+        .map(|d| read_row(d, &ranges))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let table = markdown(&rows);
+    let table = markdown(&rows, &ranges);
     print!("{table}");
     write(&args.out.join("compare.md"), &table)?;
-    write(&args.out.join("compare.csv"), &csv(&rows))?;
+    write(&args.out.join("compare.csv"), &csv(&rows, &ranges))?;
     #[cfg(feature = "plot")]
     plots(&rows, &args.out)?;
     Ok(())
+}
+
+/// A stress range given on the command line as `LO HI` in MPa, in Pa; `option` names
+/// the flag in the error.
+pub(crate) fn stress_range(option: &str, mpa: &[f64]) -> Result<[f64; 2]> {
+    match *mpa {
+        [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => {
+            Ok([lo * 1e6, hi * 1e6])
+        }
+        _ => bail!("{option}: need two values 0 < LO < HI (MPa), got {mpa:?}"),
+    }
+}
+
+/// A stress in Pa as MPa, without decimals when it is a whole number of MPa.
+pub(crate) fn mpa(pa: f64) -> String {
+    let v = pa / 1e6;
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{v:.0}")
+    } else {
+        format!("{v}")
+    }
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
@@ -132,10 +168,11 @@ fn read_run_files(dir: &Path) -> Result<RecordedRun> {
     })
 }
 
-fn read_row(dir: &Path) -> Result<Row> {
+fn read_row(dir: &Path, ranges: &[[f64; 2]]) -> Result<Row> {
     let RecordedRun { setup, summary, .. } = read_run(dir)?;
     // Analysed again, so that runs recorded by older builds are read by today's rules.
     let c = summary.loading_analysis();
+    let curve = summary.loading_curve();
     let strength = &setup.strength;
     Ok(Row {
         label: dir
@@ -156,6 +193,7 @@ fn read_row(dir: &Path) -> Result<Row> {
             .fit_range
             .zip(c.compression_index.zip(c.log_log_slope))
             .map(|(r, (cc, slope))| ([r[0] / 1e6, r[1] / 1e6], cc, slope)),
+        range_slopes: ranges.iter().map(|&r| slopes_over(&curve, r)).collect(),
         wall_s: summary.wall_time[0] + summary.wall_time[1],
         complete: summary.complete,
         halted: summary.halted,
@@ -192,16 +230,27 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "–".into(), |v| format!("{v:.digits$}"))
 }
 
-fn markdown(rows: &[Row]) -> String {
-    let mut s = String::from(
-        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | 1/(2b) | fit range (MPa) | D at last σ | same-size at last σ | siblings at last σ | N | wall (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+/// The table, with a C_c and a slope column for each range after the run's own fit.
+fn markdown(rows: &[Row], ranges: &[[f64; 2]]) -> String {
+    let mut head = String::from(
+        "| run | q0 (MPa) | m | size law | distribution | fragments | lever | limit (mm) | last σ (MPa) | e0 | e at last σ | yield (MPa) | yield / q0 | C_c | log–log slope | 1/(2b) | fit range (MPa) |",
     );
+    for &[lo, hi] in ranges {
+        let _ = write!(
+            head,
+            " C_c {0}–{1} MPa | slope {0}–{1} MPa |",
+            mpa(lo),
+            mpa(hi)
+        );
+    }
+    head.push_str(" D at last σ | same-size at last σ | siblings at last σ | N | wall (s) |");
+    let columns = head.matches(" |").count();
+    let mut s = format!("{head}\n|{}\n", "---|".repeat(columns));
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
         let _ = writeln!(
             s,
-            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {:.3} | {} | {} | {:.1} % | {} | {} | {:.0} |",
+            "| {}{} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.3} | {:.3} | {} | {} | {} | {} | {:.3} | {} |{} {} | {:.1} % | {} | {} | {:.0} |",
             r.label,
             match (r.complete, r.halted) {
                 (true, _) => "",
@@ -224,6 +273,15 @@ fn markdown(rows: &[Row]) -> String {
             opt(r.fit.map(|f| f.2), 3),
             r.theory_slope,
             r.fit.map_or_else(|| "–".into(), |f| format!("{:.0}–{:.0}", f.0[0], f.0[1])),
+            r.range_slopes.iter().fold(String::new(), |mut cells, f| {
+                let _ = write!(
+                    cells,
+                    " {} | {} |",
+                    opt(f.map(|f| f.compression_index), 3),
+                    opt(f.map(|f| f.log_log_slope), 3)
+                );
+                cells
+            }),
             opt(last.fractal.as_ref().map(|f| f.dimension), 2),
             100.0 * last.same_size_fraction,
             last.sibling_fraction
@@ -235,14 +293,25 @@ fn markdown(rows: &[Row]) -> String {
     s
 }
 
-fn csv(rows: &[Row]) -> String {
+/// The table as CSV; each range adds `compression_index_LO_HI_mpa` and
+/// `log_log_slope_LO_HI_mpa` at the end, empty where a run does not cover it.
+fn csv(rows: &[Row], ranges: &[[f64; 2]]) -> String {
     let mut s = String::from(
-        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted,sibling_fraction,theory_slope\n",
+        "run,q0_mpa,modulus,fragments,lever,comminution_limit_mm,last_stress_mpa,e0,e_last,yield_mpa,compression_index,log_log_slope,fractal_dimension,same_size_fraction,particles,wall_s,complete,halted,sibling_fraction,theory_slope",
     );
+    for &[lo, hi] in ranges {
+        let _ = write!(
+            s,
+            ",compression_index_{0}_{1}_mpa,log_log_slope_{0}_{1}_mpa",
+            mpa(lo),
+            mpa(hi)
+        );
+    }
+    s.push('\n');
     let num = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for r in rows {
         let last = r.stages.last().expect("rows have a stage");
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.label.replace(',', ";"),
@@ -266,6 +335,15 @@ fn csv(rows: &[Row]) -> String {
             num(last.sibling_fraction),
             r.theory_slope
         );
+        for f in &r.range_slopes {
+            let _ = write!(
+                s,
+                ",{},{}",
+                num(f.map(|f| f.compression_index)),
+                num(f.map(|f| f.log_log_slope))
+            );
+        }
+        s.push('\n');
     }
     s
 }

@@ -5,7 +5,7 @@
 //! verdict against issue 4's tolerances (Δe ≤ 0.01 at any level, ΔC_c ≤ 0.03); see
 //! `rapier_crush::analysis::ensemble`.
 
-use crate::compare::{read_run, RecordedRun};
+use crate::compare::{mpa, read_run, stress_range, RecordedRun};
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use rapier_crush::analysis::{compare_ensembles, Compared, EnsembleComparison, Verdict};
@@ -61,19 +61,11 @@ pub fn run(args: &EnsembleArgs) -> Result<()> {
     let seeds = |runs: &[RecordedRun]| -> Vec<u64> { runs.iter().map(|r| r.seed).collect() };
     let pairs = seed_pairs(&seeds(&reference), &seeds(&candidate));
     let fit_range = match &args.fit_range_mpa {
-        Some(r) => {
-            ensure!(
-                r[0].is_finite() && r[1].is_finite() && 0.0 < r[0] && r[0] < r[1],
-                "--fit-range-mpa: need 0 < LO < HI, got {} {}",
-                r[0],
-                r[1]
-            );
-            [r[0] * 1e6, r[1] * 1e6]
-        }
+        Some(r) => stress_range("--fit-range-mpa", r)?,
         None => default_fit_range(reference.iter().chain(&candidate).map(|r| &r.summary))?,
     };
     let curves = |runs: &[RecordedRun]| -> Vec<Vec<(f64, f64)>> {
-        runs.iter().map(|r| loading_curve(&r.summary)).collect()
+        runs.iter().map(|r| r.summary.loading_curve()).collect()
     };
     let (ref_curves, cand_curves) = (curves(&reference), curves(&candidate));
     let comparison = compare_ensembles(
@@ -196,14 +188,6 @@ fn seed_pairs(reference: &[u64], candidate: &[u64]) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// (target stress, e) of the loading branch: the levels up to the first decrease.
-fn loading_curve(s: &OedometerSummary) -> Vec<(f64, f64)> {
-    s.loading_stages()
-        .iter()
-        .map(|st| (st.target_stress, st.voids_ratio))
-        .collect()
-}
-
 fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Result<[f64; 2]> {
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for s in runs {
@@ -214,7 +198,7 @@ fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Re
             .with_context(|| {
                 "a run has no post-yield range yet; give --fit-range-mpa".to_string()
             })?;
-        let end = loading_curve(s).last().map_or(f64::NEG_INFINITY, |p| p.0);
+        let end = s.loading_curve().last().map_or(f64::NEG_INFINITY, |p| p.0);
         lo = lo.max(start);
         hi = hi.min(end);
     }
@@ -225,16 +209,6 @@ fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Re
         hi / 1e6
     );
     Ok([lo, hi])
-}
-
-/// A stress in Pa as MPa, without decimals when it is a whole number of MPa.
-fn mpa(pa: f64) -> String {
-    let v = pa / 1e6;
-    if (v - v.round()).abs() < 1e-9 {
-        format!("{v:.0}")
-    } else {
-        format!("{v}")
-    }
 }
 
 fn verdict_text(v: Verdict) -> &'static str {
