@@ -4,7 +4,8 @@
 //! tell them apart, and overlaid plots, among them e against σ/q0, on which the
 //! paper's Fig. 9 says the curves of different q0 coincide. Each run's compression
 //! line is analysed again from its recorded levels, so that a run of an older build
-//! is read by this build's rules.
+//! is read by this build's rules; `--range-mpa` adds C_c and the log–log slope of every
+//! run over the same levels, which runs that yielded at different stresses need.
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
