@@ -11,6 +11,14 @@ const MARGIN: [f64; 4] = [70.0, 30.0, 40.0, 60.0]; // left, right, top, bottom
 const COLOURS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
 ];
+/// Dash patterns of the successive rounds of [`COLOURS`], so that a ninth series is not
+/// drawn like the first.
+const DASHES: [&str; 3] = ["none", "7 3", "2 2"];
+/// A generous width of one character of the 12 px sans-serif legend (px): the SVG is
+/// widened by the longest label, so that no label runs off the picture.
+const CHAR_WIDTH: f64 = 7.0;
+/// Legend geometry right of the axes (px): gap, line length, gap to the text.
+const LEGEND: [f64; 3] = [12.0, 20.0, 6.0];
 
 /// One line of points.
 #[derive(Clone, Debug, PartialEq)]
@@ -137,12 +145,21 @@ impl Plot {
         let (xa, ya) = (Axis::new(xs, self.x_log)?, Axis::new(ys, self.y_log)?);
         let (l, r, t, b) = (MARGIN[0], MARGIN[1], MARGIN[2], MARGIN[3]);
         let (w, h) = (WIDTH - l - r, HEIGHT - t - b);
+        // The legend sits right of the axes, where it hides no data.
+        let longest = self
+            .series
+            .iter()
+            .map(|s| s.label.chars().count())
+            .max()
+            .unwrap_or(0);
+        let legend_width = LEGEND.iter().sum::<f64>() + CHAR_WIDTH * longest as f64;
+        let width = WIDTH + legend_width;
         let px = |v: f64| l + xa.frac(v) * w;
         let py = |v: f64| t + (1.0 - ya.frac(v)) * h;
         let mut s = String::new();
         let _ = writeln!(
             s,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" font-family="sans-serif" font-size="12">"#
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{HEIGHT}" font-family="sans-serif" font-size="12">"#
         );
         let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
         let _ = writeln!(
@@ -191,6 +208,7 @@ impl Plot {
         );
         for (k, series) in self.series.iter().enumerate() {
             let c = COLOURS[k % COLOURS.len()];
+            let dash = DASHES[(k / COLOURS.len()) % DASHES.len()];
             let pts: Vec<(f64, f64)> = series
                 .points
                 .iter()
@@ -205,19 +223,19 @@ impl Plot {
             let path: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
             let _ = writeln!(
                 s,
-                r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5"/>"#,
+                r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
                 path.join(" ")
             );
             for (x, y) in &pts {
                 let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{c}"/>"#);
             }
-            let ly = t + 14.0 + 16.0 * k as f64;
+            let ly = t + 8.0 + 16.0 * k as f64;
+            let x0 = l + w + LEGEND[0];
             let _ = writeln!(
                 s,
-                r#"<line x1="{:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{c}" stroke-width="2"/><text x="{:.1}" y="{:.1}">{}</text>"#,
-                l + w - 150.0,
-                l + w - 130.0,
-                l + w - 124.0,
+                r#"<line x1="{x0:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{c}" stroke-width="2" stroke-dasharray="{dash}"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+                x0 + LEGEND[1],
+                x0 + LEGEND[1] + LEGEND[2],
                 ly + 4.0,
                 series.label
             );
@@ -259,5 +277,50 @@ mod tests {
         assert!(svg.contains("<polyline"));
         assert!(svg.contains(">10<"));
         assert_eq!(svg.matches("<circle").count(), 3);
+    }
+
+    /// The x at which the legend text `label` starts, and the SVG's width.
+    fn legend_text_x_and_width(svg: &str, label: &str) -> (f64, f64) {
+        let number = |s: &str, key: &str| -> f64 {
+            let rest = &s[s.find(key).unwrap() + key.len()..];
+            rest[..rest.find('"').unwrap()].parse().unwrap()
+        };
+        let entry = svg.find(&format!(">{label}</text>")).unwrap();
+        let text = &svg[svg[..entry].rfind("<text").unwrap()..entry];
+        (number(text, "x=\""), number(svg, "width=\""))
+    }
+
+    #[test]
+    fn long_labels_stay_in_the_picture_and_a_ninth_series_is_dashed() {
+        let long = "fig11_graded_scaled_fixed_seed2_session50".to_string();
+        let series = (0..9)
+            .map(|k| Series {
+                label: if k == 0 {
+                    long.clone()
+                } else {
+                    format!("run {k}")
+                },
+                points: vec![(1.0, 0.8 - 0.01 * k as f64), (10.0, 0.7)],
+            })
+            .collect();
+        let p = Plot {
+            title: "lines".into(),
+            x_label: "σ".into(),
+            y_label: "e".into(),
+            x_log: true,
+            y_log: false,
+            series,
+        };
+        let svg = p.to_svg().unwrap();
+        let (x, width) = legend_text_x_and_width(&svg, &long);
+        // Right of the axes, and wide enough for the label at a generous 7 px a character.
+        assert!(x > WIDTH - MARGIN[1], "legend at x = {x}");
+        assert!(
+            x + CHAR_WIDTH * long.len() as f64 <= width,
+            "{x} + label > {width}"
+        );
+        // Series 1–8 solid, the ninth, whose colour is the first's again, dashed.
+        assert_eq!(svg.matches(r#"stroke-dasharray="none""#).count(), 2 * 8);
+        assert_eq!(svg.matches(r#"stroke-dasharray="7 3""#).count(), 2);
     }
 }
