@@ -249,6 +249,14 @@ fn a_small_crushing_run_writes_the_contract_files() {
     assert!((ll + slope(&log_e)).abs() < 1e-12, "slope {ll}");
     // A range the run has not reached is left empty.
     assert_eq!(text(&format!("compression_index_{first}_{beyond}_mpa")), "");
+    // The table names the command that made it, directories and ranges included.
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    let made_by = format!(
+        "Made by `crush compare {0} {0} --range-mpa {first} {top} --range-mpa {first} {beyond} --out {1}`.",
+        dir.display(),
+        out.display()
+    );
+    assert!(md.contains(&made_by), "{md}");
     assert!(out.join("compare_e_sigma_over_q0.svg").exists());
     std::fs::remove_dir_all(&dir).ok();
 }

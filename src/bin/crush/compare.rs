@@ -77,13 +77,27 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let table = markdown(&rows, &ranges);
+    let table = markdown(&rows, &ranges) + &provenance(args);
     print!("{table}");
     write(&args.out.join("compare.md"), &table)?;
     write(&args.out.join("compare.csv"), &csv(&rows, &ranges))?;
     #[cfg(feature = "plot")]
     plots(&rows, &args.out)?;
     Ok(())
+}
+
+/// The command that wrote the table, so that it and its plots can be made again from
+/// the run directories it names (as given, relative to where it ran).
+fn provenance(args: &CompareArgs) -> String {
+    let mut s = String::from("\nMade by `crush compare");
+    for d in &args.dirs {
+        let _ = write!(s, " {}", d.display());
+    }
+    for r in args.ranges_mpa.chunks(2) {
+        let _ = write!(s, " --range-mpa {} {}", r[0], r[1]);
+    }
+    let _ = writeln!(s, " --out {}`.", args.out.display());
+    s
 }
 
 /// A stress range given on the command line as `LO HI` in MPa, in Pa; `option` names
