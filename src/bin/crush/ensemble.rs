@@ -198,7 +198,10 @@ fn default_fit_range<'a>(runs: impl Iterator<Item = &'a OedometerSummary>) -> Re
             .with_context(|| {
                 "a run has no post-yield range yet; give --fit-range-mpa".to_string()
             })?;
-        let end = s.loading_curve().last().map_or(f64::NEG_INFINITY, |p| p.0);
+        let end = s
+            .loading_stages()
+            .last()
+            .map_or(f64::NEG_INFINITY, |st| st.target_stress);
         lo = lo.max(start);
         hi = hi.min(end);
     }
