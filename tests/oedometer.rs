@@ -575,7 +575,8 @@ fn resuming_without_a_checkpoint_names_the_file() {
 
 /// `crush run` leaves the scenario as run (with the `--seed` and `--max-stress-mpa`
 /// overrides) in the run directory, so `crush compare` still reads the directory once
-/// its checkpoint is gone, and still does with a summary of the first builds.
+/// its checkpoint is gone, and still does with a summary of the first builds; without
+/// both files the error names them.
 #[test]
 fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     let dir = std::env::temp_dir().join(format!("crush-scenario-as-run-{}", std::process::id()));
@@ -625,6 +626,22 @@ fn a_run_directory_without_its_checkpoint_can_still_be_compared() {
     assert_eq!(
         std::fs::read_to_string(out.join("compare.csv")).unwrap(),
         table
+    );
+
+    // Without the scenario as well, the directory's scenario is unknown: the error says
+    // which two files are missing, not only that no checkpoint could be opened.
+    std::fs::remove_file(run_dir.join("scenario.json")).unwrap();
+    let refused = run_crush(&[
+        "compare".as_ref(),
+        run_dir.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        message.contains("neither scenario.json") && message.contains("nor checkpoint.cbor"),
+        "{message}"
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -11,7 +11,7 @@ use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
 use rapier_crush::analysis::{slopes_over, RangeSlopes};
 use rapier_crush::scenario::{Kind, OedometerSetup, Scenario};
-use rapier_crush::scene::{OedometerRun, OedometerSummary, Stage};
+use rapier_crush::scene::{OedometerRun, OedometerSummary, Stage, CHECKPOINT_FILE};
 use rapier_crush::strength::{Distribution, NamedSizeLaw, SizeLaw};
 use rapier_crush::Lever;
 use std::fmt::Write as _;
@@ -153,6 +153,14 @@ pub(crate) fn read_run(dir: &Path) -> Result<RecordedRun> {
 fn read_run_files(dir: &Path) -> Result<RecordedRun> {
     let scenario = dir.join(crate::SCENARIO_AS_RUN);
     if !scenario.exists() {
+        // Early builds wrote neither file; say what is missing rather than only that the
+        // checkpoint could not be opened.
+        ensure!(
+            dir.join(CHECKPOINT_FILE).exists(),
+            "has neither {} (written by `crush run`) nor {}, so its scenario is unknown",
+            crate::SCENARIO_AS_RUN,
+            CHECKPOINT_FILE
+        );
         let run = OedometerRun::resume(dir)?;
         return Ok(RecordedRun {
             setup: run.setup().clone(),
