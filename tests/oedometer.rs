@@ -1042,3 +1042,150 @@ fn the_checkpoint_bench_times_the_level_after_a_finished_run() {
     assert!(run.summary().complete);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A legacy-VTK polydata file as the frame writers write it: points, cells, and every
+/// field by name (vectors flattened, three numbers a value).
+struct Vtk {
+    points: Vec<[f64; 3]>,
+    cells: Vec<Vec<usize>>,
+    fields: std::collections::HashMap<String, Vec<f64>>,
+}
+
+fn read_vtk(path: &std::path::Path) -> Vtk {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut words = text
+        .split_whitespace()
+        .skip_while(|w| *w != "POINTS")
+        .peekable();
+    let num = |w: Option<&str>| w.unwrap().parse::<f64>().unwrap();
+    words.next();
+    let n = num(words.next()) as usize;
+    words.next();
+    let points = (0..n)
+        .map(|_| [num(words.next()), num(words.next()), num(words.next())])
+        .collect();
+    words.next();
+    let m = num(words.next()) as usize;
+    words.next();
+    let cells = (0..m)
+        .map(|_| {
+            let k = num(words.next()) as usize;
+            (0..k).map(|_| num(words.next()) as usize).collect()
+        })
+        .collect();
+    let mut fields = std::collections::HashMap::new();
+    let mut count = 0;
+    while let Some(w) = words.next() {
+        match w {
+            "POINT_DATA" | "CELL_DATA" => count = num(words.next()) as usize,
+            "SCALARS" | "VECTORS" => {
+                let name = words.next().unwrap().to_string();
+                let width = if w == "SCALARS" { 1 } else { 3 };
+                words.next();
+                if w == "SCALARS" {
+                    words.next();
+                    words.next();
+                    words.next();
+                }
+                let values = (0..width * count).map(|_| num(words.next())).collect();
+                fields.insert(name, values);
+            }
+            other => panic!("unexpected {other} in {}", path.display()),
+        }
+    }
+    Vtk {
+        points,
+        cells,
+        fields,
+    }
+}
+
+/// The ParaView frames of a run, at its first and last levels: the particles' file
+/// holds every grain of the level; the contact network's lines on the top platen sum to
+/// the recorded vertical stress times the cell's area, and the floor's, in a settled
+/// frictionless-walled cell without gravity, to the same load; every normal force
+/// pushes; the walls' file draws the cell; each kind's series index lists both levels
+/// in order, with the stress in MPa as its time.
+#[test]
+fn the_paraview_frames_carry_the_load_the_summary_records() {
+    let dir = std::env::temp_dir().join(format!("crush-paraview-{}", std::process::id()));
+    let run = crush_run_small_to_1_mpa(&dir, &[]);
+    let csv = std::fs::read_to_string(run.join("compression.csv")).unwrap();
+    let sigma: Vec<f64> = csv_column(&csv, "vertical_stress")
+        .iter()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let count: Vec<f64> = csv_column(&csv, "particles")
+        .iter()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    for stem in ["particles", "contacts", "walls"] {
+        let text = std::fs::read_to_string(run.join(format!("{stem}.vtk.series"))).unwrap();
+        let series: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let times: Vec<f64> = series["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["time"].as_f64().unwrap())
+            .collect();
+        assert_eq!(times, [0.5, 1.0], "{stem}");
+    }
+    let area = std::f64::consts::PI * 0.006_f64.powi(2);
+    let particles = read_vtk(&run.join("particles_0001.00MPa.vtk"));
+    assert_eq!(particles.points.len() as f64, count[1]);
+    assert!(particles.fields["radius"].iter().all(|&r| r > 0.0));
+    assert_eq!(
+        particles.fields["velocity"].len(),
+        3 * particles.points.len()
+    );
+
+    let walls = read_vtk(&run.join("walls_0001.00MPa.vtk"));
+    let wall_of = &walls.fields["wall"];
+    // Of the three walls the platen is drawn highest at its lowest point (the tube
+    // reaches down to the floor), the floor lowest at its highest (the tube reaches up
+    // to the platen).
+    let heights = |k: f64| {
+        let cells = walls.cells.iter().zip(wall_of).filter(|(_, &w)| w == k);
+        let z: Vec<f64> = cells
+            .flat_map(|(c, _)| c.iter().map(|&i| walls.points[i][2]))
+            .collect();
+        let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
+        (lo, z.iter().copied().fold(lo, f64::max))
+    };
+    let by = |pick: fn((f64, f64)) -> f64, top: bool| {
+        let mut k: Vec<f64> = (0..3).map(f64::from).collect();
+        k.sort_by(|&a, &b| pick(heights(a)).total_cmp(&pick(heights(b))));
+        if top {
+            k[2]
+        } else {
+            k[0]
+        }
+    };
+    let (platen, floor) = (by(|h| h.0, true), by(|h| h.1, false));
+    assert_ne!(platen, floor);
+
+    let contacts = read_vtk(&run.join("contacts_0001.00MPa.vtk"));
+    let (normal, wall) = (&contacts.fields["normal_force"], &contacts.fields["wall"]);
+    assert!(normal.iter().all(|&f| f >= 0.0));
+    assert!(wall.iter().any(|&w| w < 0.0), "pairs are in the network");
+    let load = |k: f64| -> f64 {
+        normal
+            .iter()
+            .zip(wall)
+            .filter(|(_, &w)| w == k)
+            .map(|(f, _)| f)
+            .sum()
+    };
+    let on_platen = load(platen);
+    assert!(
+        (on_platen / area / sigma[1] - 1.0).abs() < 1e-9,
+        "platen {on_platen} N for σ = {} Pa",
+        sigma[1]
+    );
+    let floor = load(floor);
+    assert!(
+        (floor / on_platen - 1.0).abs() < 0.005,
+        "floor {floor} N, platen {on_platen} N"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

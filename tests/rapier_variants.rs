@@ -996,7 +996,7 @@ const ELASTIC_RAPIER_OEDOMETER: &str = r#"{
 /// The oedometer scene itself through `rapier-hertz` (what `crush run` does with
 /// `"solver": "rapier-hertz"`): from the same prepared packing and protocol, an elastic
 /// run to 1 MPa records the same voids ratios as `dem` within 1e-3 and writes the same
-/// files.
+/// files, ParaView frames included.
 #[test]
 fn the_oedometer_scene_runs_through_rapier_hertz() {
     use rapier_crush::scenario::Scenario;
@@ -1046,8 +1046,17 @@ fn the_oedometer_scene_runs_through_rapier_hertz() {
             "{x:?} vs {y:?}"
         );
     }
-    for f in ["compression.csv", "psd.csv", "summary.json"] {
-        assert!(b.join(f).exists(), "{f}");
+    let mut files = vec!["compression.csv", "psd.csv", "summary.json"];
+    if cfg!(feature = "vtk") {
+        files.extend([
+            "particles.vtk.series",
+            "walls.vtk.series",
+            "contacts.vtk.series",
+        ]);
+        files.extend(["particles_0001.00MPa.vtk", "contacts_0000.50MPa.vtk"]);
+    }
+    for f in files {
+        assert!(a.join(f).exists() && b.join(f).exists(), "{f}");
     }
     std::fs::remove_dir_all(&base).ok();
 }

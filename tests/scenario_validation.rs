@@ -452,3 +452,25 @@ fn a_seated_voids_ratio_must_be_positive() {
         assert!(msg.contains("positive"), "{msg}");
     }
 }
+
+/// `output.vtk_contacts`: the contact network is written with every ParaView frame
+/// unless the file says `false`; anything but a boolean is named.
+#[test]
+fn the_contact_network_is_written_unless_output_leaves_it_out() {
+    let text = scenario_text("silica_sand_scaled.json");
+    let frames = "\"vtk_stresses\": [10.0e6, 20.0e6]";
+    assert!(text.contains(frames), "test setup: {frames}");
+    let output = |extra: &str| text.replacen(frames, &format!("{frames}, {extra}"), 1);
+    let contacts = |t: &str| {
+        Scenario::from_json(t)
+            .and_then(|s| s.oedometer_setup())
+            .unwrap()
+            .output
+            .vtk_contacts
+    };
+    assert!(contacts(&text));
+    assert!(!contacts(&output("\"vtk_contacts\": false")));
+    let (field, msg) = error_of(&output("\"vtk_contacts\": 1"));
+    assert_eq!(field, "output.vtk_contacts", "{msg}");
+    assert!(msg.contains("boolean"), "{msg}");
+}

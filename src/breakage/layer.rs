@@ -324,17 +324,20 @@ impl CrushingLayer {
         self.evaluate(particles, contacts, |_, _| true, Some(indices))
     }
 
-    /// The criterion value of every particle (Pa), for diagnostics and outputs.
+    /// The criterion value of every particle (Pa), for diagnostics and outputs. It
+    /// allocates its own stress tensors, so that a reader holding the layer shared (a
+    /// frame writer, say) can call it.
     pub fn criterion_values(
-        &mut self,
+        &self,
         particles: &ParticleStore,
         contacts: &dyn ContactSource,
     ) -> Vec<f64> {
-        particle_stresses(particles, contacts, self.config.lever, &mut self.stress);
+        let mut stress = Vec::new();
+        particle_stresses(particles, contacts, self.config.lever, &mut stress);
         let max_force = self.max_forces(particles, contacts);
         (0..particles.len())
             .map(|i| {
-                let principal = PrincipalStress::of(&self.stress[i]);
+                let principal = PrincipalStress::of(&stress[i]);
                 let f = max_force.get(i).copied().unwrap_or(0.0);
                 self.config
                     .criterion

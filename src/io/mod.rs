@@ -10,7 +10,7 @@ mod vtk;
 pub use plot::{Plot, Series};
 pub use table::Table;
 #[cfg(feature = "vtk")]
-pub use vtk::ParticleFrame;
+pub use vtk::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};
 
 use crate::scene::SceneError;
 use serde::de::DeserializeOwned;

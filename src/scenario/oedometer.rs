@@ -176,13 +176,31 @@ fn default_stress_tolerance() -> f64 {
 }
 
 /// `output`: what to write besides the contract's files.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Vertical stresses (Pa) at which to write ParaView particle files; the first and
     /// last levels are always written.
     #[serde(default)]
     pub vtk_stresses: Vec<f64>,
+    /// Whether each frame also writes the contact network (`contacts_*.vtk`, a line
+    /// per contact with its forces; about as large as the particles' file again).
+    #[serde(default = "yes")]
+    pub vtk_contacts: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// No frames besides the first and last levels', each with its contact network.
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            vtk_stresses: Vec::new(),
+            vtk_contacts: true,
+        }
+    }
 }
 
 impl OutputSpec {

@@ -1,6 +1,8 @@
 //! Scenes: a solver plus what a scenario kind needs, run to produce results.
 
 mod error;
+#[cfg(feature = "vtk")]
+mod frames;
 mod impact;
 #[cfg(feature = "rapier")]
 mod impact_rapier;

@@ -437,7 +437,13 @@ impl OedometerRun {
             write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
             #[cfg(feature = "vtk")]
             if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
-                write_frame(&self.dem, &mut self.layer, dir, target)?;
+                let view = super::frames::FrameView {
+                    particles: self.dem.particles(),
+                    contacts: &self.dem,
+                    walls: self.dem.walls(),
+                    layer: &self.layer,
+                };
+                super::frames::write_frames(&view, dir, target, self.setup.output.vtk_contacts)?;
             }
             self.gradings.push((stage.vertical_stress, passing));
             self.summary.stages.push(stage);
@@ -831,34 +837,6 @@ fn record_stage(
         gravity: dem.config().gravity,
     };
     stage_of(&cell, (area, solid), target, held, wall_time)
-}
-
-/// Writes a ParaView frame of the particles with radius, generation, q and strength.
-#[cfg(feature = "vtk")]
-fn write_frame(
-    dem: &DemSolver,
-    layer: &mut CrushingLayer,
-    dir: &Path,
-    target: f64,
-) -> Result<(), SceneError> {
-    let p = dem.particles();
-    let q = layer.criterion_values(p, dem);
-    let frame = crate::io::ParticleFrame {
-        position: &p.position,
-        radius: &p.radius,
-        generation: p
-            .id
-            .iter()
-            .map(|&id| layer.generation_of(id).unwrap_or(0) as f64)
-            .collect(),
-        q,
-        strength: p
-            .id
-            .iter()
-            .map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY))
-            .collect(),
-    };
-    frame.write_vtk(&dir.join(format!("particles_{:07.2}MPa.vtk", target / 1e6)))
 }
 
 #[cfg(feature = "plot")]

@@ -142,6 +142,18 @@ pub fn run_oedometer_rapier(
         let diameters: Vec<f64> = q.radius.iter().map(|r| 2.0 * r).collect();
         let passing = percent_passing(&diameters, &q.mass, &sieves);
         write_rows(&mut compression, &mut psd, &stage, &sieves, &passing)?;
+        #[cfg(feature = "vtk")]
+        if let Some(layer) = g.layer() {
+            if level == 0 || level + 1 == all.len() || setup.output.wants_frame(target) {
+                let view = super::frames::FrameView {
+                    particles: q,
+                    contacts: g.contact_source(),
+                    walls: g.walls(),
+                    layer,
+                };
+                super::frames::write_frames(&view, dir, target, setup.output.vtk_contacts)?;
+            }
+        }
         gradings.push((stage.vertical_stress, passing));
         summary.stages.push(stage);
         if progress {

@@ -1,0 +1,14 @@
+//! ParaView output: the particles, their contact network and the walls of one instant,
+//! each as an ASCII legacy-VTK polydata file, and per kind a file-series index that
+//! ParaView opens as one time series over the loading.
+
+mod contacts;
+mod particles;
+mod polydata;
+mod series;
+mod walls;
+
+pub use contacts::ContactNetwork;
+pub use particles::ParticleFrame;
+pub use series::{frame_path, write_series};
+pub use walls::WallFrame;
