@@ -184,7 +184,7 @@ pub struct OutputSpec {
     #[serde(default)]
     pub vtk_stresses: Vec<f64>,
     /// Whether each frame also writes the contact network (`contacts_*.vtk`, a line
-    /// per contact with its forces; about as large as the particles' file again).
+    /// per contact with its forces; about twice the size of the particles' file).
     #[serde(default = "yes")]
     pub vtk_contacts: bool,
 }

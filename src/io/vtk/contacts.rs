@@ -28,17 +28,21 @@ impl ContactNetwork {
         let mut data = Polydata::new(CellKind::Lines);
         let (mut normal, mut tangential, mut overlap, mut wall, mut force) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        // The particles' centres are the first points, shared by all their contacts; a
+        // wall contact adds its contact point.
+        let n = positions.len();
+        data.points = positions.to_vec();
         contacts.for_each_contact(&mut |c| {
             let (end, w) = match c.partner {
-                Partner::Particle(j) => (positions.get(j).copied(), -1.0),
-                Partner::Wall(k) => (Some(c.point), k as f64),
+                _ if c.particle >= n => return,
+                Partner::Particle(j) if j < n => (j, -1.0),
+                Partner::Particle(_) => return,
+                Partner::Wall(k) => {
+                    data.points.push(c.point);
+                    (data.points.len() - 1, k as f64)
+                }
             };
-            let (Some(start), Some(end)) = (positions.get(c.particle), end) else {
-                return;
-            };
-            let k = data.points.len();
-            data.points.extend([*start, end]);
-            data.cells.push(vec![k, k + 1]);
+            data.cells.push(vec![c.particle, end]);
             let f_n = c.force.dot(&c.normal);
             normal.push(-f_n);
             tangential.push((c.force - c.normal * f_n).norm());
@@ -104,9 +108,11 @@ mod tests {
         ];
         let net = ContactNetwork::of(&positions, &contacts);
         assert_eq!(net.len(), 2);
-        assert_eq!(net.data.points[1], positions[1]);
-        assert_eq!(net.data.points[3], Vector::zeros());
-        assert_eq!(net.data.cells, vec![vec![0, 1], vec![2, 3]]);
+        assert_eq!(
+            net.data.points,
+            [positions[0], positions[1], Vector::zeros()]
+        );
+        assert_eq!(net.data.cells, vec![vec![0, 1], vec![0, 2]]);
         let scalars = |name: &str| match net
             .data
             .cell_data
