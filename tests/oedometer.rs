@@ -1187,5 +1187,29 @@ fn the_paraview_frames_carry_the_load_the_summary_records() {
         (floor / on_platen - 1.0).abs() < 0.005,
         "floor {floor} N, platen {on_platen} N"
     );
+
+    // The section through the axis cuts exactly the grains whose centre lies within a
+    // radius of the plane y = 0, and is as high as the platen stands.
+    let section = std::fs::read_to_string(run.join("section_0001.00MPa.svg")).unwrap();
+    let cut = particles
+        .points
+        .iter()
+        .zip(&particles.fields["radius"])
+        .filter(|(x, &r)| x[1].abs() < r)
+        .count();
+    assert!(cut > 0);
+    assert_eq!(section.matches("<circle").count(), cut);
+    let platen_mm = 1e3 * heights(platen).0;
+    assert!(
+        section.contains(&format!("{platen_mm:.2} mm high")),
+        "platen at {platen_mm} mm"
+    );
+    for plot in [
+        "number_percent.svg",
+        "number_absolute.svg",
+        "contacts_by_size.svg",
+    ] {
+        assert!(run.join(plot).exists(), "{plot}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

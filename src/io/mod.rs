@@ -2,12 +2,16 @@
 
 #[cfg(feature = "plot")]
 mod plot;
+#[cfg(feature = "plot")]
+mod section;
 mod table;
 #[cfg(feature = "vtk")]
 mod vtk;
 
 #[cfg(feature = "plot")]
 pub use plot::{Plot, Series};
+#[cfg(feature = "plot")]
+pub use section::Section;
 pub use table::Table;
 #[cfg(feature = "vtk")]
 pub use vtk::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};

@@ -1,75 +1,132 @@
-//! The ParaView frames of a recorded level, the same for every solver variant: the
-//! particles (radius, velocity, generation, q, strength), their contact network and
-//! the walls, each with its file-series index (see [`crate::io::write_series`]).
+//! The pictures of a recorded level, the same for every solver variant: the ParaView
+//! frames (feature `vtk`: particles with radius, velocity, generation, q and strength,
+//! their contact network and the walls, each with its file-series index, see
+//! [`crate::io::write_series`]) and the cut through the cell's axis (feature `plot`,
+//! the paper's Fig. 7(c), see [`crate::io::Section`]).
 
 use super::error::SceneError;
 use crate::breakage::CrushingLayer;
+#[cfg(feature = "vtk")]
 use crate::contacts::ContactSource;
-use crate::io::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};
-use crate::math::Vector;
 use crate::particles::ParticleStore;
+#[cfg(feature = "vtk")]
 use crate::walls::Wall;
 use std::path::Path;
 
-/// What a frame is drawn from: the scene's particles, contacts and walls, read only.
+/// What the pictures are drawn from: the scene's particles, contacts and walls, read
+/// only.
 pub(crate) struct FrameView<'a> {
     /// The particle store.
     pub particles: &'a ParticleStore,
     /// The contacts, indexing `particles`.
+    #[cfg(feature = "vtk")]
     pub contacts: &'a dyn ContactSource,
     /// The walls, as the contacts index them.
+    #[cfg(feature = "vtk")]
     pub walls: &'a [Wall],
     /// The crushing layer, for each grain's generation, q and strength.
     pub layer: &'a CrushingLayer,
+    /// The cell's inner radius and the platen's height above the floor (m).
+    #[cfg(feature = "plot")]
+    pub cell: [f64; 2],
 }
 
-/// Writes the frames of the level `stress` (Pa) into `dir`: particles and walls, and
-/// the contact network if `with_contacts`, then rewrites their series indexes.
+impl FrameView<'_> {
+    fn generations(&self) -> impl Iterator<Item = u32> + '_ {
+        let layer = self.layer;
+        self.particles
+            .id
+            .iter()
+            .map(move |&id| layer.generation_of(id).unwrap_or(0))
+    }
+}
+
+/// Writes the pictures of the level `stress` (Pa) into `dir`: the ParaView frames of
+/// the particles and walls, and of the contact network if `with_contacts`, with their
+/// series indexes rewritten; and the section through the axis.
+#[cfg_attr(not(feature = "vtk"), allow(unused_variables))]
 pub(crate) fn write_frames(
     view: &FrameView<'_>,
     dir: &Path,
     stress: f64,
     with_contacts: bool,
 ) -> Result<(), SceneError> {
-    let (p, layer) = (view.particles, view.layer);
-    let frame = ParticleFrame {
-        position: &p.position,
-        radius: &p.radius,
-        velocity: &p.velocity,
-        generation: p
-            .id
-            .iter()
-            .map(|&id| layer.generation_of(id).unwrap_or(0) as f64)
-            .collect(),
-        q: layer.criterion_values(p, view.contacts),
-        strength: p
-            .id
-            .iter()
-            .map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY))
-            .collect(),
-    };
-    frame.write_vtk(&frame_path(dir, "particles", stress))?;
-    WallFrame::of(view.walls, extent(p)).write_vtk(&frame_path(dir, "walls", stress))?;
-    let mut stems = vec!["particles", "walls"];
-    if with_contacts {
-        let network = ContactNetwork::of(&p.position, view.contacts);
-        network.write_vtk(&frame_path(dir, "contacts", stress))?;
-        stems.push("contacts");
-    }
-    stems
-        .into_iter()
-        .try_for_each(|stem| write_series(dir, stem))
+    #[cfg(feature = "vtk")]
+    paraview::write(view, dir, stress, with_contacts)?;
+    #[cfg(feature = "plot")]
+    write_section(view, dir, stress)?;
+    Ok(())
 }
 
-/// The box the particles occupy (m, lower and upper corners).
-fn extent(p: &ParticleStore) -> [Vector; 2] {
-    let (mut lo, mut hi) = (
-        Vector::repeat(f64::INFINITY),
-        Vector::repeat(f64::NEG_INFINITY),
-    );
-    for (x, &r) in p.position.iter().zip(&p.radius) {
-        lo = lo.inf(&x.add_scalar(-r));
-        hi = hi.sup(&x.add_scalar(r));
+#[cfg(feature = "plot")]
+fn write_section(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), SceneError> {
+    let p = view.particles;
+    let generation: Vec<u32> = view.generations().collect();
+    let section = crate::io::Section {
+        position: &p.position,
+        radius: &p.radius,
+        generation: &generation,
+        cell_radius: view.cell[0],
+        height: view.cell[1],
+        title: format!(
+            "Section through the axis at {:.2} MPa, {} particles",
+            stress / 1e6,
+            p.len()
+        ),
+    };
+    section.write(&dir.join(format!("section_{:07.2}MPa.svg", stress / 1e6)))
+}
+
+#[cfg(feature = "vtk")]
+mod paraview {
+    use super::{FrameView, SceneError};
+    use crate::io::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};
+    use crate::math::Vector;
+    use crate::particles::ParticleStore;
+    use std::path::Path;
+
+    pub(super) fn write(
+        view: &FrameView<'_>,
+        dir: &Path,
+        stress: f64,
+        with_contacts: bool,
+    ) -> Result<(), SceneError> {
+        let (p, layer) = (view.particles, view.layer);
+        let frame = ParticleFrame {
+            position: &p.position,
+            radius: &p.radius,
+            velocity: &p.velocity,
+            generation: view.generations().map(f64::from).collect(),
+            q: layer.criterion_values(p, view.contacts),
+            strength: p
+                .id
+                .iter()
+                .map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY))
+                .collect(),
+        };
+        frame.write_vtk(&frame_path(dir, "particles", stress))?;
+        WallFrame::of(view.walls, extent(p)).write_vtk(&frame_path(dir, "walls", stress))?;
+        let mut stems = vec!["particles", "walls"];
+        if with_contacts {
+            let network = ContactNetwork::of(&p.position, view.contacts);
+            network.write_vtk(&frame_path(dir, "contacts", stress))?;
+            stems.push("contacts");
+        }
+        stems
+            .into_iter()
+            .try_for_each(|stem| write_series(dir, stem))
     }
-    [lo, hi]
+
+    /// The box the particles occupy (m, lower and upper corners).
+    fn extent(p: &ParticleStore) -> [Vector; 2] {
+        let (mut lo, mut hi) = (
+            Vector::repeat(f64::INFINITY),
+            Vector::repeat(f64::NEG_INFINITY),
+        );
+        for (x, &r) in p.position.iter().zip(&p.radius) {
+            lo = lo.inf(&x.add_scalar(-r));
+            hi = hi.sup(&x.add_scalar(r));
+        }
+        [lo, hi]
+    }
 }

@@ -1,7 +1,7 @@
 //! Scenes: a solver plus what a scenario kind needs, run to produce results.
 
 mod error;
-#[cfg(feature = "vtk")]
+#[cfg(any(feature = "vtk", feature = "plot"))]
 mod frames;
 mod impact;
 #[cfg(feature = "rapier")]

@@ -435,13 +435,20 @@ impl OedometerRun {
             let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
             let passing = percent_passing(&diameters, &p.mass, &self.sieves);
             write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
-            #[cfg(feature = "vtk")]
+            #[cfg(any(feature = "vtk", feature = "plot"))]
             if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
                 let view = super::frames::FrameView {
                     particles: self.dem.particles(),
+                    #[cfg(feature = "vtk")]
                     contacts: &self.dem,
+                    #[cfg(feature = "vtk")]
                     walls: self.dem.walls(),
                     layer: &self.layer,
+                    #[cfg(feature = "plot")]
+                    cell: [
+                        (self.area / std::f64::consts::PI).sqrt(),
+                        platen_height(&self.dem, self.platen),
+                    ],
                 };
                 super::frames::write_frames(&view, dir, target, self.setup.output.vtk_contacts)?;
             }
@@ -841,7 +848,9 @@ fn record_stage(
 
 #[cfg(feature = "plot")]
 pub(super) mod plots {
-    //! The figures of a run: the paper's Figs 5, 6, 19, 21, 22 and 23 for this run.
+    //! The figures of a run: the paper's Figs 5, 6, 18, 19, 20, 21, 22 and 23 for this
+    //! run, and its contacts per size rank (Section 4's "about two with equal or
+    //! larger").
 
     use super::{OedometerSummary, SceneError};
     use crate::io::{Plot, Series};
@@ -870,6 +879,67 @@ pub(super) mod plots {
             y_log: logs.1,
             series,
         }
+    }
+
+    /// The cumulative count of particles of a size rank or larger against the rank's
+    /// diameter (mm), in percent of all particles or as a number.
+    fn at_least(st: &super::Stage, percent: bool) -> Series {
+        let total: usize = st.ranks.iter().map(|r| r.particles).sum();
+        let unit = if percent {
+            100.0 / total.max(1) as f64
+        } else {
+            1.0
+        };
+        let mut cumulative = 0usize;
+        Series {
+            label: format!("{:.0} MPa", st.vertical_stress / 1e6),
+            points: st
+                .ranks
+                .iter()
+                .map(|r| {
+                    cumulative += r.particles;
+                    (r.diameter * 1e3, unit * cumulative as f64)
+                })
+                .collect(),
+        }
+    }
+
+    /// Contacts per particle of each size rank at the stage `st`, all of them and those
+    /// with particles of equal or larger size, beside the paper's ≈ 2 for the latter
+    /// (Section 4, at 30 MPa).
+    fn write_rank_contacts(dir: &Path, st: &super::Stage) -> Result<(), SceneError> {
+        let per_rank = |f: fn(&crate::analysis::RankContacts) -> f64| -> Vec<(f64, f64)> {
+            st.ranks.iter().map(|r| (r.diameter * 1e3, f(r))).collect()
+        };
+        let paper = [st.ranks.first(), st.ranks.last()]
+            .into_iter()
+            .flatten()
+            .map(|r| (r.diameter * 1e3, 2.0))
+            .collect();
+        plot(
+            &format!(
+                "Contacts per particle by size at {:.0} MPa",
+                st.vertical_stress / 1e6
+            ),
+            "particle size d (mm)",
+            "contacts per particle",
+            (true, false),
+            vec![
+                Series {
+                    label: "all".into(),
+                    points: per_rank(|r| r.mean_contacts),
+                },
+                Series {
+                    label: "with equal or larger".into(),
+                    points: per_rank(|r| r.mean_equal_or_larger),
+                },
+                Series {
+                    label: "paper: ≈ 2 with equal or larger".into(),
+                    points: paper,
+                },
+            ],
+        )
+        .write(&dir.join("contacts_by_size.svg"))
     }
 
     pub(in crate::scene) fn write_all(
@@ -928,35 +998,35 @@ pub(super) mod plots {
             curves,
         )
         .write(&dir.join("grading.svg"))?;
-        let fractal = pick(&s.stages)
-            .into_iter()
-            .map(|st| {
-                let mut cumulative = 0usize;
-                let total: usize = st.ranks.iter().map(|r| r.particles).sum();
-                Series {
-                    label: format!("{:.0} MPa", st.vertical_stress / 1e6),
-                    points: st
-                        .ranks
-                        .iter()
-                        .map(|r| {
-                            cumulative += r.particles;
-                            (
-                                r.diameter * 1e3,
-                                100.0 * cumulative as f64 / total.max(1) as f64,
-                            )
-                        })
-                        .collect(),
-                }
-            })
-            .collect();
+        let stages = pick(&s.stages);
+        let percent: Vec<Series> = stages.iter().map(|st| at_least(st, true)).collect();
         plot(
             "N(L ≥ d), percent by number",
             "particle size d (mm)",
             "percent by number ≥ d",
             (true, true),
-            fractal,
+            percent.clone(),
         )
         .write(&dir.join("fractal.svg"))?;
+        plot(
+            "Percent by number at least d (Fig. 18)",
+            "particle size d (mm)",
+            "percent by number ≥ d",
+            (true, false),
+            percent,
+        )
+        .write(&dir.join("number_percent.svg"))?;
+        plot(
+            "Number of particles at least d (Fig. 20)",
+            "particle size d (mm)",
+            "particles ≥ d",
+            (true, true),
+            stages.iter().map(|st| at_least(st, false)).collect(),
+        )
+        .write(&dir.join("number_absolute.svg"))?;
+        if let Some(last) = s.stages.last() {
+            write_rank_contacts(dir, last)?;
+        }
         let d = line(&|st| {
             st.fractal
                 .as_ref()

@@ -142,14 +142,18 @@ pub fn run_oedometer_rapier(
         let diameters: Vec<f64> = q.radius.iter().map(|r| 2.0 * r).collect();
         let passing = percent_passing(&diameters, &q.mass, &sieves);
         write_rows(&mut compression, &mut psd, &stage, &sieves, &passing)?;
-        #[cfg(feature = "vtk")]
+        #[cfg(any(feature = "vtk", feature = "plot"))]
         if let Some(layer) = g.layer() {
             if level == 0 || level + 1 == all.len() || setup.output.wants_frame(target) {
                 let view = super::frames::FrameView {
                     particles: q,
+                    #[cfg(feature = "vtk")]
                     contacts: g.contact_source(),
+                    #[cfg(feature = "vtk")]
                     walls: g.walls(),
                     layer,
+                    #[cfg(feature = "plot")]
+                    cell: [(area / std::f64::consts::PI).sqrt(), state.platen_height],
                 };
                 super::frames::write_frames(&view, dir, target, setup.output.vtk_contacts)?;
             }
