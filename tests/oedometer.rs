@@ -257,7 +257,13 @@ fn a_small_crushing_run_writes_the_contract_files() {
         out.display()
     );
     assert!(md.contains(&made_by), "{md}");
-    assert!(out.join("compare_e_sigma_over_q0.svg").exists());
+    for plot in [
+        "compare_e_sigma_over_q0.svg",
+        "compare_number_at_least.svg",
+        "compare_rank_contacts.svg",
+    ] {
+        assert!(out.join(plot).exists(), "{plot}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -101,6 +101,20 @@ pub struct Stage {
     pub ranks: Vec<RankContacts>,
 }
 
+impl Stage {
+    /// The number of particles of each size rank or larger, against the rank's diameter
+    /// (m), largest first: N(L ≥ d) of the paper's Figs 18–20 at this level.
+    pub fn number_at_least(&self) -> Vec<(f64, usize)> {
+        self.ranks
+            .iter()
+            .scan(0, |cumulative, r| {
+                *cumulative += r.particles;
+                Some((r.diameter, *cumulative))
+            })
+            .collect()
+    }
+}
+
 /// Everything an oedometer run produces (`summary.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OedometerSummary {
@@ -881,25 +895,17 @@ pub(super) mod plots {
         }
     }
 
-    /// The cumulative count of particles of a size rank or larger against the rank's
-    /// diameter (mm), in percent of all particles or as a number.
+    /// N(L ≥ d) at the stage `st` against d (mm), in percent of all particles or as a
+    /// number.
     fn at_least(st: &super::Stage, percent: bool) -> Series {
-        let total: usize = st.ranks.iter().map(|r| r.particles).sum();
-        let unit = if percent {
-            100.0 / total.max(1) as f64
-        } else {
-            1.0
-        };
-        let mut cumulative = 0usize;
+        let counts = st.number_at_least();
+        let total = counts.last().map_or(1, |&(_, n)| n.max(1));
+        let unit = if percent { 100.0 / total as f64 } else { 1.0 };
         Series {
             label: format!("{:.0} MPa", st.vertical_stress / 1e6),
-            points: st
-                .ranks
-                .iter()
-                .map(|r| {
-                    cumulative += r.particles;
-                    (r.diameter * 1e3, unit * cumulative as f64)
-                })
+            points: counts
+                .into_iter()
+                .map(|(d, n)| (d * 1e3, unit * n as f64))
                 .collect(),
         }
     }
@@ -1070,7 +1076,34 @@ pub(super) mod plots {
 
 #[cfg(test)]
 mod tests {
-    use super::{readable_duration, time_left, LEVELS_IN_ESTIMATE};
+    use super::{readable_duration, time_left, Stage, LEVELS_IN_ESTIMATE};
+    use crate::analysis::RankContacts;
+
+    /// N(L ≥ d) adds each rank's particles to those of the larger ranks before it.
+    #[test]
+    fn the_count_at_least_a_size_accumulates_from_the_largest_rank() {
+        let rank = |diameter: f64, particles: usize| RankContacts {
+            diameter,
+            particles,
+            mean_contacts: 0.0,
+            mean_equal_or_larger: 0.0,
+        };
+        let stage = Stage {
+            ranks: vec![rank(2e-3, 300), rank(1.59e-3, 40), rank(1.26e-3, 120)],
+            ..serde_json::from_value(serde_json::json!({
+                "target_stress": 1e6, "vertical_stress": 1e6, "voids_ratio": 0.8,
+                "particles": 460, "breakages": 0, "time": 0.0, "steps": 0,
+                "time_step": 1e-7, "converged": true, "deepest_wall_overlap": 0.0,
+                "wall_time": 0.0, "fractal": null, "same_size_fraction": 1.0,
+                "ranks": []
+            }))
+            .unwrap()
+        };
+        assert_eq!(
+            stage.number_at_least(),
+            [(2e-3, 300), (1.59e-3, 340), (1.26e-3, 460)]
+        );
+    }
 
     #[test]
     fn the_time_left_follows_the_recent_levels() {

@@ -2,7 +2,9 @@
 //! measured (yield, yield/q0, C_c, the log–log slope beside the paper's 1/(2b), D,
 //! same-size contacts and the part of them between siblings) with the settings that
 //! tell them apart, and overlaid plots, among them e against σ/q0, on which the
-//! paper's Fig. 9 says the curves of different q0 coincide. Each run's compression
+//! paper's Fig. 9 says the curves of different q0 coincide, and at the highest level
+//! all runs recorded their gradings on Fig. 19's axes and the contacts per particle with
+//! equal or larger particles of each size rank. Each run's compression
 //! line is analysed again from its recorded levels, so that a run of an older build
 //! is read by this build's rules; `--range-mpa` adds C_c and the log–log slope of every
 //! run over the same levels, which runs that yielded at different stresses need.
@@ -440,6 +442,108 @@ fn plots(rows: &[Row], out: &Path) -> Result<()> {
         Plot {
             title: title.into(),
             x_label: x.into(),
+            y_label: y.into(),
+            x_log,
+            y_log,
+            series,
+        }
+        .write(&out.join(file))?;
+    }
+    level_plots(rows, out)
+}
+
+/// The gradings and contacts of every run at the highest level all of them recorded:
+/// N(L ≥ d) on the paper's Fig. 19 axes, and the contacts per particle with equal or
+/// larger particles of each size rank beside the paper's ≈ 2 (Section 4).
+#[cfg(feature = "plot")]
+fn level_plots(rows: &[Row], out: &Path) -> Result<()> {
+    use rapier_crush::io::{Plot, Series};
+    let common = rows
+        .iter()
+        .filter_map(|r| r.stages.last())
+        .map(|st| st.target_stress)
+        .fold(f64::INFINITY, f64::min);
+    // A run recorded at other levels than the rest shows its last one below `common`.
+    let stages: Vec<(&Row, &Stage)> = rows
+        .iter()
+        .filter_map(|r| {
+            let st = r
+                .stages
+                .iter()
+                .rev()
+                .find(|st| st.target_stress <= common * (1.0 + 1e-9))?;
+            Some((r, st))
+        })
+        .collect();
+    let label = |r: &Row, st: &Stage| {
+        if (st.target_stress / common - 1.0).abs() < 1e-9 {
+            r.label.clone()
+        } else {
+            format!("{} ({} MPa)", r.label, mpa(st.target_stress))
+        }
+    };
+    let at_least = stages
+        .iter()
+        .map(|&(r, st)| {
+            let counts = st.number_at_least();
+            let total = counts.last().map_or(1, |&(_, n)| n.max(1)) as f64;
+            Series {
+                label: label(r, st),
+                points: counts
+                    .into_iter()
+                    .map(|(d, n)| (d * 1e3, 100.0 * n as f64 / total))
+                    .collect(),
+            }
+        })
+        .collect();
+    let mut contacts: Vec<Series> = stages
+        .iter()
+        .map(|&(r, st)| Series {
+            label: label(r, st),
+            points: st
+                .ranks
+                .iter()
+                .map(|k| (k.diameter * 1e3, k.mean_equal_or_larger))
+                .collect(),
+        })
+        .collect();
+    let sizes = || {
+        stages
+            .iter()
+            .flat_map(|(_, st)| &st.ranks)
+            .map(|k| k.diameter * 1e3)
+    };
+    let (lo, hi) = (
+        sizes().fold(f64::INFINITY, f64::min),
+        sizes().fold(0.0, f64::max),
+    );
+    if lo < hi {
+        contacts.push(Series {
+            label: "paper: ≈ 2".into(),
+            points: vec![(lo, 2.0), (hi, 2.0)],
+        });
+    }
+    let at = mpa(common);
+    let figures = [
+        (
+            "compare_number_at_least.svg",
+            format!("N(L ≥ d) at {at} MPa (Fig. 19)"),
+            "percent by number ≥ d",
+            (true, true),
+            at_least,
+        ),
+        (
+            "compare_rank_contacts.svg",
+            format!("Contacts with equal or larger particles at {at} MPa"),
+            "contacts per particle",
+            (true, false),
+            contacts,
+        ),
+    ];
+    for (file, title, y, (x_log, y_log), series) in figures {
+        Plot {
+            title,
+            x_label: "particle size d (mm)".into(),
             y_label: y.into(),
             x_log,
             y_log,
