@@ -1210,6 +1210,14 @@ fn the_paraview_frames_carry_the_load_the_summary_records() {
         section.contains(&format!("{platen_mm:.2} mm high")),
         "platen at {platen_mm} mm"
     );
+    // The side view draws only spheres in sight, out of all of them.
+    let view = std::fs::read_to_string(run.join("view_0001.00MPa.svg")).unwrap();
+    let drawn = view.matches("<circle").count();
+    assert!(drawn > 0 && drawn < particles.points.len());
+    assert!(view.contains(&format!(
+        "{drawn} of {} spheres in sight",
+        particles.points.len()
+    )));
     for plot in [
         "number_percent.svg",
         "number_absolute.svg",

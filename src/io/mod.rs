@@ -1,17 +1,18 @@
-//! Writing results: the run directory, JSON summaries, CSV tables and ParaView frames.
+//! Writing results: the run directory, JSON summaries, CSV tables, SVG plots and
+//! pictures of the cell, and ParaView frames.
 
 #[cfg(feature = "plot")]
-mod plot;
+mod cell_picture;
 #[cfg(feature = "plot")]
-mod section;
+mod plot;
 mod table;
 #[cfg(feature = "vtk")]
 mod vtk;
 
 #[cfg(feature = "plot")]
-pub use plot::{Plot, Series};
+pub use cell_picture::CellPicture;
 #[cfg(feature = "plot")]
-pub use section::Section;
+pub use plot::{Plot, Series};
 pub use table::Table;
 #[cfg(feature = "vtk")]
 pub use vtk::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};

@@ -180,8 +180,8 @@ fn default_stress_tolerance() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
     /// Vertical stresses (Pa) at which to write the pictures of a level: the ParaView
-    /// frames (feature `vtk`) and the section through the cell's axis (feature `plot`);
-    /// the first and last levels are always written.
+    /// frames (feature `vtk`) and the section through the cell's axis and the side view
+    /// (feature `plot`); the first and last levels are always written.
     #[serde(default)]
     pub vtk_stresses: Vec<f64>,
     /// Whether each frame also writes the contact network (`contacts_*.vtk`, a line

@@ -1,8 +1,8 @@
 //! The pictures of a recorded level, the same for every solver variant: the ParaView
 //! frames (feature `vtk`: particles with radius, velocity, generation, q and strength,
 //! their contact network and the walls, each with its file-series index, see
-//! [`crate::io::write_series`]) and the cut through the cell's axis (feature `plot`,
-//! the paper's Fig. 7(c), see [`crate::io::Section`]).
+//! [`crate::io::write_series`]) and, feature `plot`, the cut through the cell's axis and
+//! the side view of the paper's Fig. 7 (see [`crate::io::CellPicture`]).
 
 use super::error::SceneError;
 use crate::breakage::CrushingLayer;
@@ -43,7 +43,7 @@ impl FrameView<'_> {
 
 /// Writes the pictures of the level `stress` (Pa) into `dir`: the ParaView frames of
 /// the particles and walls, and of the contact network if `with_contacts`, with their
-/// series indexes rewritten; and the section through the axis.
+/// series indexes rewritten; and the section through the axis and the side view.
 #[cfg_attr(not(feature = "vtk"), allow(unused_variables))]
 pub(crate) fn write_frames(
     view: &FrameView<'_>,
@@ -54,27 +54,32 @@ pub(crate) fn write_frames(
     #[cfg(feature = "vtk")]
     paraview::write(view, dir, stress, with_contacts)?;
     #[cfg(feature = "plot")]
-    write_section(view, dir, stress)?;
+    write_pictures(view, dir, stress)?;
     Ok(())
 }
 
 #[cfg(feature = "plot")]
-fn write_section(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), SceneError> {
+fn write_pictures(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), SceneError> {
     let p = view.particles;
     let generation: Vec<u32> = view.generations().collect();
-    let section = crate::io::Section {
+    let mpa = stress / 1e6;
+    let mut picture = crate::io::CellPicture {
         position: &p.position,
         radius: &p.radius,
         generation: &generation,
         cell_radius: view.cell[0],
         height: view.cell[1],
         title: format!(
-            "Section through the axis at {:.2} MPa, {} particles",
-            stress / 1e6,
+            "Section through the axis at {mpa:.2} MPa, {} particles",
             p.len()
         ),
     };
-    section.write(&dir.join(format!("section_{:07.2}MPa.svg", stress / 1e6)))
+    picture.write_section(&dir.join(format!("section_{mpa:07.2}MPa.svg")))?;
+    picture.title = format!(
+        "The sample at {mpa:.2} MPa, seen from the side, {} particles",
+        p.len()
+    );
+    picture.write_side_view(&dir.join(format!("view_{mpa:07.2}MPa.svg")))
 }
 
 #[cfg(feature = "vtk")]
