@@ -20,7 +20,13 @@ pub use vtk::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame
 use crate::scene::SceneError;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The file `<stem>_0012.00MPa.<extension>` in `dir` of a picture or frame of the level
+/// `stress` (Pa): zero-padded, so that the names sort by stress.
+pub fn level_path(dir: &Path, stem: &str, stress: f64, extension: &str) -> PathBuf {
+    dir.join(format!("{stem}_{:07.2}MPa.{extension}", stress / 1e6))
+}
 
 /// Writes `value` as pretty JSON to `path`, atomically (write to a temporary file, then
 /// rename), so an interrupted run never leaves a truncated file.

@@ -60,6 +60,7 @@ pub(crate) fn write_frames(
 
 #[cfg(feature = "plot")]
 fn write_pictures(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), SceneError> {
+    use crate::io::level_path;
     let p = view.particles;
     let generation: Vec<u32> = view.generations().collect();
     let mpa = stress / 1e6;
@@ -74,12 +75,12 @@ fn write_pictures(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), S
             p.len()
         ),
     };
-    picture.write_section(&dir.join(format!("section_{mpa:07.2}MPa.svg")))?;
+    picture.write_section(&level_path(dir, "section", stress, "svg"))?;
     picture.title = format!(
         "The sample at {mpa:.2} MPa, seen from the side, {} particles",
         p.len()
     );
-    picture.write_side_view(&dir.join(format!("view_{mpa:07.2}MPa.svg")))
+    picture.write_side_view(&level_path(dir, "view", stress, "svg"))
 }
 
 #[cfg(feature = "vtk")]

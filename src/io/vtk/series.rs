@@ -7,9 +7,9 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The file of the frame `stem` (`particles`, `contacts`, `walls`) at the level
-/// `stress` (Pa): `<stem>_0012.00MPa.vtk`, so that the names sort by stress.
+/// `stress` (Pa): `<stem>_0012.00MPa.vtk` (see [`crate::io::level_path`]).
 pub fn frame_path(dir: &Path, stem: &str, stress: f64) -> PathBuf {
-    dir.join(format!("{stem}_{:07.2}MPa.vtk", stress / 1e6))
+    crate::io::level_path(dir, stem, stress, "vtk")
 }
 
 /// The stress (MPa) in a frame file's name, if it is a frame of `stem`.
