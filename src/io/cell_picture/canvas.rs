@@ -16,12 +16,13 @@ const RAMP: [[f64; 3]; 5] = [
     [253.0, 231.0, 37.0],
 ];
 
-/// The colour of generation `g` of at most `max`, as RGB.
+/// The colour of generation `g` on a scale that ends at `max` (deeper generations take
+/// its colour), as RGB.
 pub(super) fn colour(g: u32, max: u32) -> [u8; 3] {
     let t = if max == 0 {
         0.0
     } else {
-        f64::from(g) / f64::from(max)
+        f64::from(g.min(max)) / f64::from(max)
     };
     let x = t * (RAMP.len() - 1) as f64;
     let k = (x.floor() as usize).min(RAMP.len() - 2);
@@ -41,13 +42,15 @@ pub(super) struct Canvas {
     pub scale: f64,
     cell_radius: f64,
     cell_height: f64,
-    max_generation: u32,
+    /// The generation the colour scale ends at, and whether deeper ones are drawn in
+    /// its colour.
+    scale_end: (u32, bool),
     pub svg: String,
 }
 
 impl Canvas {
-    /// Starts a picture with its title, for generations up to `max_generation`.
-    pub fn new(title: &str, cell_radius: f64, height: f64, max_generation: u32) -> Self {
+    /// Starts a picture with its title, its colour scale ending at `scale_end`.
+    pub fn new(title: &str, cell_radius: f64, height: f64, scale_end: (u32, bool)) -> Self {
         let scale = CELL_WIDTH / (2.0 * cell_radius);
         let cell_height = height * scale;
         let width = CELL_WIDTH + 2.0 * MARGIN[0];
@@ -67,7 +70,7 @@ impl Canvas {
             scale,
             cell_radius,
             cell_height,
-            max_generation,
+            scale_end,
             svg,
         }
     }
@@ -104,14 +107,19 @@ impl Canvas {
         );
         let y = top + self.cell_height + 28.0;
         let _ = write!(self.svg, r#"<text x="{left}" y="{y:.1}">generation</text>"#);
-        let max = self.max_generation;
+        let (max, deeper) = self.scale_end;
         let steps = max.min(4);
         for k in 0..=steps {
             let g = (max * k).checked_div(steps).unwrap_or(0);
             let x = left + 90.0 + 70.0 * f64::from(k);
+            let label = if deeper && k == steps {
+                format!("≥ {g}")
+            } else {
+                g.to_string()
+            };
             let _ = write!(
                 self.svg,
-                r##"<rect x="{x:.1}" y="{:.1}" width="14" height="14" fill="{}" stroke="#222" stroke-width="0.5"/><text x="{:.1}" y="{y:.1}">{g}</text>"##,
+                r##"<rect x="{x:.1}" y="{:.1}" width="14" height="14" fill="{}" stroke="#222" stroke-width="0.5"/><text x="{:.1}" y="{y:.1}">{label}</text>"##,
                 y - 11.0,
                 hex(colour(g, max)),
                 x + 18.0

@@ -39,9 +39,17 @@ impl CellPicture<'_> {
         write(path, &self.side_view_svg())
     }
 
-    /// The largest generation in the picture.
-    fn max_generation(&self) -> u32 {
-        self.generation.iter().copied().max().unwrap_or(0)
+    /// The generation the colour scale ends at, and whether deeper ones exist: the one
+    /// that 99 % of the grains do not pass, so that a few deep fines do not crowd the
+    /// rest into the first colours; deeper grains take its colour.
+    fn colour_scale(&self) -> (u32, bool) {
+        let mut g = self.generation.to_vec();
+        g.sort_unstable();
+        let Some(&deepest) = g.last() else {
+            return (0, false);
+        };
+        let scale = g[((g.len() - 1) * 99).div_ceil(100)];
+        (scale, deepest > scale)
     }
 }
 
@@ -50,4 +58,38 @@ fn write(path: &Path, svg: &str) -> Result<(), SceneError> {
         path: path.display().to_string(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One deep fine among two hundred grains does not stretch the colour scale: it ends
+    /// at the generation 99 % of the grains stay within, and says deeper ones exist.
+    #[test]
+    fn the_colour_scale_ends_where_99_percent_of_the_grains_do() {
+        let mut generation = vec![0; 100];
+        generation.extend([3; 99]);
+        generation.push(18);
+        let position = vec![Vector::zeros(); generation.len()];
+        let radius = vec![1e-3; generation.len()];
+        let picture = CellPicture {
+            position: &position,
+            radius: &radius,
+            generation: &generation,
+            cell_radius: 15e-3,
+            height: 6e-3,
+            title: String::new(),
+        };
+        assert_eq!(picture.colour_scale(), (3, true));
+        assert!(picture.section_svg().contains(">≥ 3</text>"));
+        let shallow = &generation[..199];
+        let picture = CellPicture {
+            generation: shallow,
+            position: &position[..199],
+            radius: &radius[..199],
+            ..picture
+        };
+        assert_eq!(picture.colour_scale(), (3, false));
+    }
 }

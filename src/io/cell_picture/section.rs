@@ -19,11 +19,11 @@ impl CellPicture<'_> {
 
     /// The cut as SVG text, 560 px across the cell.
     pub fn section_svg(&self) -> String {
-        let max = self.max_generation();
-        let mut canvas = Canvas::new(&self.title, self.cell_radius, self.height, max);
+        let scale = self.colour_scale();
+        let mut canvas = Canvas::new(&self.title, self.cell_radius, self.height, scale);
         let circles = self.section();
         for &(x, z, rho, g) in &circles {
-            canvas.circle(x, z, rho, &hex(colour(g, max)));
+            canvas.circle(x, z, rho, &hex(colour(g, scale.0)));
         }
         canvas.finish(&format!(
             "{} circles; cell {:.1} mm wide, {:.2} mm high",

@@ -57,8 +57,9 @@ impl CellPicture<'_> {
 
     /// The side view as SVG text, 560 px across the cell.
     pub fn side_view_svg(&self) -> String {
-        let max = self.max_generation();
-        let mut canvas = Canvas::new(&self.title, self.cell_radius, self.height, max);
+        let scale = self.colour_scale();
+        let max = scale.0;
+        let mut canvas = Canvas::new(&self.title, self.cell_radius, self.height, scale);
         canvas.svg.push_str("<defs>");
         for g in 0..=max {
             let [r, gr, b] = colour(g, max);
@@ -79,7 +80,7 @@ impl CellPicture<'_> {
         let shown = self.visible(canvas.scale);
         for &k in &shown {
             let c = self.position[k];
-            let fill = format!("url(#g{})", self.generation[k]);
+            let fill = format!("url(#g{})", self.generation[k].min(max));
             canvas.circle(c.x, c.z, self.radius[k], &fill);
         }
         canvas.finish(&format!(
