@@ -409,9 +409,11 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
 
 /// A run stopped inside a level, between two of its breakage passes, keeps that level's
 /// count in its checkpoint and resumes inside it: every level, the level it stopped in
-/// too, is the uninterrupted run's.
+/// too, is the uninterrupted run's. Its pictures can be drawn again from the checkpoint
+/// of a recorded level, not from one inside a level.
 #[test]
 fn a_run_interrupted_inside_a_level_resumes_inside_it() {
+    use rapier_crush::scene::SceneError;
     let reference = uninterrupted("resume-mid-level");
     let passes = reference.summary.stages[1].passes;
     assert!(passes >= 3, "the second level must see passes ({passes})");
@@ -431,11 +433,38 @@ fn a_run_interrupted_inside_a_level_resumes_inside_it() {
     let mut resumed = OedometerRun::resume(&reference.split).unwrap();
     assert_eq!(resumed.summary().stages.len(), 1);
     assert_eq!(resumed.passes_in_progress(), Some(2));
+    // Inside a level there is no recorded level's state to draw.
+    let err = resumed.write_frames(&reference.split).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SceneError::NotAtLevel {
+                levels: 1,
+                passes: 2
+            }
+        ),
+        "{err}"
+    );
     let continued = resumed.run(&reference.split, None, false).unwrap().clone();
     assert_eq!(resumed.passes_in_progress(), None);
     assert_eq!(continued.stages[1].passes, passes);
-    assert_eq!(physics_of(continued), physics_of(reference.summary.clone()));
+    assert_eq!(
+        physics_of(continued.clone()),
+        physics_of(reference.summary.clone())
+    );
     assert_ends_as(&reference, &resumed);
+
+    // Drawn again from the finished run's checkpoint, the last level's pictures are the
+    // ones the run wrote, byte for byte.
+    let last = continued.stages.last().unwrap().target_stress;
+    let again = OedometerRun::resume(&reference.split).unwrap();
+    for (stem, extension) in [("particles", "vtk"), ("contacts", "vtk"), ("view", "svg")] {
+        let path = rapier_crush::io::level_path(&reference.split, stem, last, extension);
+        let written = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(again.write_frames(&reference.split).unwrap(), last);
+        assert_eq!(std::fs::read(&path).unwrap(), written, "{stem}");
+    }
     std::fs::remove_dir_all(&reference.base).ok();
 }
 

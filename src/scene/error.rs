@@ -49,6 +49,17 @@ pub enum SceneError {
         /// Breakage passes of the level in progress before the stop.
         passes: u32,
     },
+    /// The run holds the state of a level in progress, not of a recorded one, so it
+    /// has no level to draw ([`OedometerRun::write_frames`](super::OedometerRun::write_frames)).
+    #[error(
+        "the checkpoint holds a level in progress ({passes} breakage passes into the level after the {levels} recorded), not a recorded level; resume the run first"
+    )]
+    NotAtLevel {
+        /// Levels recorded.
+        levels: usize,
+        /// Breakage passes of the level in progress (0 if none has been recorded yet).
+        passes: u32,
+    },
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

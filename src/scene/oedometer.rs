@@ -397,6 +397,46 @@ impl OedometerRun {
         &self.layer
     }
 
+    /// Writes the pictures of the last recorded level into `dir` again, from the state
+    /// the run holds: the ParaView frames and the section and side view, as the
+    /// features allow (the contact network as `output.vtk_contacts` says). For a run
+    /// whose checkpoint is all that is left of a level, or to draw its pictures with
+    /// this build. Returns the level's target stress (Pa). A run stopped inside a level
+    /// holds no recorded level's state and is refused ([`SceneError::NotAtLevel`]).
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    pub fn write_frames(&self, dir: &Path) -> Result<f64, SceneError> {
+        let levels = self.summary.stages.len();
+        match (self.passes_in_progress(), self.summary.stages.last()) {
+            (None, Some(stage)) => {
+                self.write_frames_at(dir, stage.target_stress)?;
+                Ok(stage.target_stress)
+            }
+            (passes, _) => Err(SceneError::NotAtLevel {
+                levels,
+                passes: passes.unwrap_or(0),
+            }),
+        }
+    }
+
+    /// The pictures of the state the run holds, named by the level `target` (Pa).
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    fn write_frames_at(&self, dir: &Path, target: f64) -> Result<(), SceneError> {
+        let view = super::frames::FrameView {
+            particles: self.dem.particles(),
+            #[cfg(feature = "vtk")]
+            contacts: &self.dem,
+            #[cfg(feature = "vtk")]
+            walls: self.dem.walls(),
+            layer: &self.layer,
+            #[cfg(feature = "plot")]
+            cell: [
+                (self.area / std::f64::consts::PI).sqrt(),
+                platen_height(&self.dem, self.platen),
+            ],
+        };
+        super::frames::write_frames(&view, dir, target, self.setup.output.vtk_contacts)
+    }
+
     /// Loads up to `max_levels` further levels (all remaining ones if `None`), writing
     /// the run directory's files and the checkpoint after each. `compression.csv` and
     /// `psd.csv` are rewritten from the recorded levels first, so that rows of a level
@@ -451,20 +491,7 @@ impl OedometerRun {
             write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
             #[cfg(any(feature = "vtk", feature = "plot"))]
             if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
-                let view = super::frames::FrameView {
-                    particles: self.dem.particles(),
-                    #[cfg(feature = "vtk")]
-                    contacts: &self.dem,
-                    #[cfg(feature = "vtk")]
-                    walls: self.dem.walls(),
-                    layer: &self.layer,
-                    #[cfg(feature = "plot")]
-                    cell: [
-                        (self.area / std::f64::consts::PI).sqrt(),
-                        platen_height(&self.dem, self.platen),
-                    ],
-                };
-                super::frames::write_frames(&view, dir, target, self.setup.output.vtk_contacts)?;
+                self.write_frames_at(dir, target)?;
             }
             self.gradings.push((stage.vertical_stress, passing));
             self.summary.stages.push(stage);

@@ -38,6 +38,7 @@ pub struct CompareArgs {
 }
 
 /// A point of a plotted line from a run and one of its stages.
+#[cfg(feature = "plot")]
 type PointOf<'a> = &'a dyn Fn(&Row, &Stage) -> Option<(f64, f64)>;
 
 /// What one run measured, with the settings that distinguish it.

@@ -75,6 +75,14 @@ enum Command {
         #[arg(long)]
         neighbor: Option<String>,
     },
+    /// Draw the pictures of an oedometer run's last recorded level again from its
+    /// checkpoint, with this build: the ParaView frames, the section through the axis
+    /// and the side view, as the run's `output` asks.
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    Frames {
+        /// The run directory (holding checkpoint.cbor).
+        dir: PathBuf,
+    },
     /// Check a scenario without running it.
     Validate {
         /// The scenario (JSON).
@@ -215,6 +223,19 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("resuming {}", dir.display()))?;
             report_oedometer(summary);
             println!("results in {}", dir.display());
+            Ok(())
+        }
+        #[cfg(any(feature = "vtk", feature = "plot"))]
+        Command::Frames { dir } => {
+            let run = OedometerRun::resume(&dir)?;
+            let target = run
+                .write_frames(&dir)
+                .with_context(|| format!("drawing {}", dir.display()))?;
+            println!(
+                "pictures of the {} MPa level in {}",
+                compare::mpa(target),
+                dir.display()
+            );
             Ok(())
         }
         Command::Accuracy(args) => in_threads(args.threads, || accuracy::run(&args)),
