@@ -205,11 +205,16 @@ impl Default for OutputSpec {
 }
 
 impl OutputSpec {
-    /// Whether a ParaView frame is asked for at the level `target` (Pa).
-    pub fn wants_frame(&self, target: f64) -> bool {
-        self.vtk_stresses
-            .iter()
-            .any(|s| (s / target - 1.0).abs() < 1e-6)
+    /// Whether the level `level` (from 0) of `levels`, at the stress `target` (Pa),
+    /// writes its pictures: the first and the last always, the others if
+    /// `vtk_stresses` asks for them.
+    pub fn wants_frame(&self, level: usize, levels: usize, target: f64) -> bool {
+        level == 0
+            || level + 1 == levels
+            || self
+                .vtk_stresses
+                .iter()
+                .any(|s| (s / target - 1.0).abs() < 1e-6)
     }
 }
 

@@ -113,6 +113,16 @@ impl Stage {
             })
             .collect()
     }
+
+    /// [`Self::number_at_least`] in percent of all the particles (Fig. 19's ordinate).
+    pub fn percent_at_least(&self) -> Vec<(f64, f64)> {
+        let counts = self.number_at_least();
+        let total = counts.last().map_or(1, |&(_, n)| n.max(1)) as f64;
+        counts
+            .into_iter()
+            .map(|(d, n)| (d, 100.0 * n as f64 / total))
+            .collect()
+    }
 }
 
 /// Everything an oedometer run produces (`summary.json`).
@@ -490,7 +500,7 @@ impl OedometerRun {
             let passing = percent_passing(&diameters, &p.mass, &self.sieves);
             write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
             #[cfg(any(feature = "vtk", feature = "plot"))]
-            if level == 0 || level + 1 == all.len() || self.setup.output.wants_frame(target) {
+            if self.setup.output.wants_frame(level, all.len(), target) {
                 self.write_frames_at(dir, target)?;
             }
             self.gradings.push((stage.vertical_stress, passing));
@@ -925,15 +935,15 @@ pub(super) mod plots {
     /// N(L ≥ d) at the stage `st` against d (mm), in percent of all particles or as a
     /// number.
     fn at_least(st: &super::Stage, percent: bool) -> Series {
-        let counts = st.number_at_least();
-        let total = counts.last().map_or(1, |&(_, n)| n.max(1));
-        let unit = if percent { 100.0 / total as f64 } else { 1.0 };
+        let points: Vec<(f64, f64)> = if percent {
+            st.percent_at_least()
+        } else {
+            let counts = st.number_at_least().into_iter();
+            counts.map(|(d, n)| (d, n as f64)).collect()
+        };
         Series {
             label: format!("{:.0} MPa", st.vertical_stress / 1e6),
-            points: counts
-                .into_iter()
-                .map(|(d, n)| (d * 1e3, unit * n as f64))
-                .collect(),
+            points: points.into_iter().map(|(d, y)| (d * 1e3, y)).collect(),
         }
     }
 
@@ -1106,7 +1116,8 @@ mod tests {
     use super::{readable_duration, time_left, Stage, LEVELS_IN_ESTIMATE};
     use crate::analysis::RankContacts;
 
-    /// N(L ≥ d) adds each rank's particles to those of the larger ranks before it.
+    /// N(L ≥ d) adds each rank's particles to those of the larger ranks before it, and in
+    /// percent ends at 100.
     #[test]
     fn the_count_at_least_a_size_accumulates_from_the_largest_rank() {
         let rank = |diameter: f64, particles: usize| RankContacts {
@@ -1130,6 +1141,9 @@ mod tests {
             stage.number_at_least(),
             [(2e-3, 300), (1.59e-3, 340), (1.26e-3, 460)]
         );
+        let percent = stage.percent_at_least();
+        assert_eq!(percent.last(), Some(&(1.26e-3, 100.0)));
+        assert!((percent[0].1 - 65.217_391_304_347_83).abs() < 1e-12);
     }
 
     #[test]

@@ -144,7 +144,7 @@ pub fn run_oedometer_rapier(
         write_rows(&mut compression, &mut psd, &stage, &sieves, &passing)?;
         #[cfg(any(feature = "vtk", feature = "plot"))]
         if let Some(layer) = g.layer() {
-            if level == 0 || level + 1 == all.len() || setup.output.wants_frame(target) {
+            if setup.output.wants_frame(level, all.len(), target) {
                 let view = super::frames::FrameView {
                     particles: q,
                     #[cfg(feature = "vtk")]

@@ -485,16 +485,13 @@ fn level_plots(rows: &[Row], out: &Path) -> Result<()> {
     };
     let at_least = stages
         .iter()
-        .map(|&(r, st)| {
-            let counts = st.number_at_least();
-            let total = counts.last().map_or(1, |&(_, n)| n.max(1)) as f64;
-            Series {
-                label: label(r, st),
-                points: counts
-                    .into_iter()
-                    .map(|(d, n)| (d * 1e3, 100.0 * n as f64 / total))
-                    .collect(),
-            }
+        .map(|&(r, st)| Series {
+            label: label(r, st),
+            points: st
+                .percent_at_least()
+                .into_iter()
+                .map(|(d, p)| (d * 1e3, p))
+                .collect(),
         })
         .collect();
     let mut contacts: Vec<Series> = stages
