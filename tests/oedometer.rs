@@ -1086,47 +1086,94 @@ struct Vtk {
     fields: std::collections::HashMap<String, Vec<f64>>,
 }
 
+/// A reader of legacy-VTK polydata in either encoding: keyword lines of text, then a
+/// block of numbers, as decimal words (`ASCII`) or big-endian 8-byte doubles and 4-byte
+/// integers closed by a newline (`BINARY`).
+struct VtkReader {
+    bytes: Vec<u8>,
+    at: usize,
+    binary: bool,
+}
+
+impl VtkReader {
+    fn line(&mut self) -> String {
+        let rest = &self.bytes[self.at..];
+        let end = rest.iter().position(|&b| b == b'\n').unwrap();
+        self.at += end + 1;
+        String::from_utf8(rest[..end].to_vec()).unwrap()
+    }
+
+    fn numbers(&mut self, count: usize, width: usize) -> Vec<f64> {
+        if !self.binary {
+            let mut words: Vec<f64> = Vec::with_capacity(count);
+            while words.len() < count {
+                words.extend(self.line().split(' ').map(|w| w.parse::<f64>().unwrap()));
+            }
+            assert_eq!(words.len(), count);
+            return words;
+        }
+        let block = &self.bytes[self.at..self.at + width * count];
+        assert_eq!(
+            self.bytes[self.at + width * count],
+            b'\n',
+            "a block ends its line"
+        );
+        self.at += width * count + 1;
+        block
+            .chunks_exact(width)
+            .map(|c| match width {
+                8 => f64::from_be_bytes(c.try_into().unwrap()),
+                _ => f64::from(i32::from_be_bytes(c.try_into().unwrap())),
+            })
+            .collect()
+    }
+}
+
 fn read_vtk(path: &std::path::Path) -> Vtk {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut words = text
-        .split_whitespace()
-        .skip_while(|w| *w != "POINTS")
-        .peekable();
-    let num = |w: Option<&str>| w.unwrap().parse::<f64>().unwrap();
-    words.next();
-    let n = num(words.next()) as usize;
-    words.next();
-    let points = (0..n)
-        .map(|_| [num(words.next()), num(words.next()), num(words.next())])
+    let mut r = VtkReader {
+        bytes: std::fs::read(path).unwrap(),
+        at: 0,
+        binary: false,
+    };
+    r.line();
+    r.line();
+    r.binary = r.line() == "BINARY";
+    assert_eq!(r.line(), "DATASET POLYDATA");
+    let count_of = |line: &str, k: usize| line.split(' ').nth(k).unwrap().parse::<usize>().unwrap();
+    let n = count_of(&r.line(), 1);
+    let points = r
+        .numbers(3 * n, 8)
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
         .collect();
-    words.next();
-    let m = num(words.next()) as usize;
-    words.next();
-    let cells = (0..m)
-        .map(|_| {
-            let k = num(words.next()) as usize;
-            (0..k).map(|_| num(words.next()) as usize).collect()
-        })
-        .collect();
+    let header = r.line();
+    let (m, size) = (count_of(&header, 1), count_of(&header, 2));
+    let flat: Vec<usize> = r.numbers(size, 4).iter().map(|&k| k as usize).collect();
+    let mut cells = Vec::with_capacity(m);
+    let mut k = 0;
+    while k < flat.len() {
+        cells.push(flat[k + 1..=k + flat[k]].to_vec());
+        k += flat[k] + 1;
+    }
+    assert_eq!(cells.len(), m);
     let mut fields = std::collections::HashMap::new();
     let mut count = 0;
-    while let Some(w) = words.next() {
-        match w {
-            "POINT_DATA" | "CELL_DATA" => count = num(words.next()) as usize,
-            "SCALARS" | "VECTORS" => {
-                let name = words.next().unwrap().to_string();
-                let width = if w == "SCALARS" { 1 } else { 3 };
-                words.next();
-                if w == "SCALARS" {
-                    words.next();
-                    words.next();
-                    words.next();
-                }
-                let values = (0..width * count).map(|_| num(words.next())).collect();
-                fields.insert(name, values);
+    while r.at < r.bytes.len() {
+        let header = r.line();
+        let words: Vec<&str> = header.split(' ').collect();
+        let width = match words[0] {
+            "POINT_DATA" | "CELL_DATA" => {
+                count = count_of(&header, 1);
+                continue;
             }
+            "SCALARS" => {
+                assert_eq!(r.line(), "LOOKUP_TABLE default");
+                1
+            }
+            "VECTORS" => 3,
             other => panic!("unexpected {other} in {}", path.display()),
-        }
+        };
+        fields.insert(words[1].to_string(), r.numbers(width * count, 8));
     }
     Vtk {
         points,
@@ -1140,7 +1187,7 @@ fn read_vtk(path: &std::path::Path) -> Vtk {
 /// the recorded vertical stress times the cell's area, and the floor's, in a settled
 /// frictionless-walled cell without gravity, to the same load; every normal force
 /// pushes; the walls' file draws the cell; each kind's series index lists both levels
-/// in order, with the stress in MPa as its time.
+/// in order, with the stress in MPa as its time. The frames are binary, the default.
 #[test]
 fn the_paraview_frames_carry_the_load_the_summary_records() {
     let dir = std::env::temp_dir().join(format!("crush-paraview-{}", std::process::id()));
@@ -1166,7 +1213,10 @@ fn the_paraview_frames_carry_the_load_the_summary_records() {
         assert_eq!(times, [0.5, 1.0], "{stem}");
     }
     let area = std::f64::consts::PI * 0.006_f64.powi(2);
-    let particles = read_vtk(&run.join("particles_0001.00MPa.vtk"));
+    let particles_path = run.join("particles_0001.00MPa.vtk");
+    let head = b"# vtk DataFile Version 3.0\nrapier-crush particles\nBINARY\n";
+    assert!(std::fs::read(&particles_path).unwrap().starts_with(head));
+    let particles = read_vtk(&particles_path);
     assert_eq!(particles.points.len() as f64, count[1]);
     assert!(particles.fields["radius"].iter().all(|&r| r > 0.0));
     assert_eq!(

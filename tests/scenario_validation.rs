@@ -474,3 +474,29 @@ fn the_contact_network_is_written_unless_output_leaves_it_out() {
     assert_eq!(field, "output.vtk_contacts", "{msg}");
     assert!(msg.contains("boolean"), "{msg}");
 }
+
+/// `output.vtk_encoding`: the frames are binary unless the file asks for `"ascii"`; a
+/// misspelt encoding is named with the two it may be.
+#[test]
+fn the_frames_are_binary_unless_output_asks_for_ascii() {
+    use rapier_crush::io::VtkEncoding;
+    let text = scenario_text("silica_sand_scaled.json");
+    let frames = "\"vtk_stresses\": [10.0e6, 20.0e6]";
+    assert!(text.contains(frames), "test setup: {frames}");
+    let output = |extra: &str| text.replacen(frames, &format!("{frames}, {extra}"), 1);
+    let encoding = |t: &str| {
+        Scenario::from_json(t)
+            .and_then(|s| s.oedometer_setup())
+            .unwrap()
+            .output
+            .vtk_encoding
+    };
+    assert_eq!(encoding(&text), VtkEncoding::Binary);
+    let ascii = output("\"vtk_encoding\": \"ascii\"");
+    assert_eq!(encoding(&ascii), VtkEncoding::Ascii);
+    let binary = output("\"vtk_encoding\": \"binary\"");
+    assert_eq!(encoding(&binary), VtkEncoding::Binary);
+    let (field, msg) = error_of(&output("\"vtk_encoding\": \"base64\""));
+    assert_eq!(field, "output.vtk_encoding", "{msg}");
+    assert!(msg.contains("binary") && msg.contains("ascii"), "{msg}");
+}

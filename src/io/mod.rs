@@ -19,8 +19,23 @@ pub use vtk::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame
 
 use crate::scene::SceneError;
 use serde::de::DeserializeOwned;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+/// How the numbers of a ParaView (legacy-VTK) frame are written (`output.vtk_encoding`
+/// in a scenario file). Either is read by ParaView, VisIt and the `vtk` Python package.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VtkEncoding {
+    /// Big-endian binary (the default): every double kept exactly in 8 bytes, so files
+    /// less than half the ASCII size, which VTK's reader parses without converting
+    /// text.
+    #[default]
+    Binary,
+    /// Decimal text, shortest round-trip form: every double kept exactly too, and
+    /// readable by eye or by a line-oriented script.
+    Ascii,
+}
 
 /// The file `<stem>_0012.00MPa.<extension>` in `dir` of a picture or frame of the level
 /// `stress` (Pa): zero-padded, so that the names sort by stress.

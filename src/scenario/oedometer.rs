@@ -4,6 +4,7 @@
 use super::common::{positive, Common};
 use super::error::ScenarioError;
 use crate::breakage::{BreakageConfig, Criterion, EarlyPass, Mechanism};
+use crate::io::VtkEncoding;
 use crate::material::Material;
 use crate::strength::StrengthModel;
 use crate::stress::Lever;
@@ -188,18 +189,24 @@ pub struct OutputSpec {
     /// per contact with its forces; about twice the size of the particles' file).
     #[serde(default = "yes")]
     pub vtk_contacts: bool,
+    /// How the frames' numbers are written: `"binary"` (the default, less than half the
+    /// size) or `"ascii"`.
+    #[serde(default)]
+    pub vtk_encoding: VtkEncoding,
 }
 
 fn yes() -> bool {
     true
 }
 
-/// No frames besides the first and last levels', each with its contact network.
+/// No frames besides the first and last levels', each with its contact network, in
+/// binary.
 impl Default for OutputSpec {
     fn default() -> Self {
         Self {
             vtk_stresses: Vec::new(),
             vtk_contacts: true,
+            vtk_encoding: VtkEncoding::default(),
         }
     }
 }

@@ -9,6 +9,7 @@ use crate::breakage::CrushingLayer;
 #[cfg(feature = "vtk")]
 use crate::contacts::ContactSource;
 use crate::particles::ParticleStore;
+use crate::scenario::OutputSpec;
 #[cfg(feature = "vtk")]
 use crate::walls::Wall;
 use std::path::Path;
@@ -42,17 +43,18 @@ impl FrameView<'_> {
 }
 
 /// Writes the pictures of the level `stress` (Pa) into `dir`: the ParaView frames of
-/// the particles and walls, and of the contact network if `with_contacts`, with their
-/// series indexes rewritten; and the section through the axis and the side view.
+/// the particles and walls, and of the contact network if `output.vtk_contacts`, in
+/// `output.vtk_encoding`, with their series indexes rewritten; and the section through
+/// the axis and the side view.
 #[cfg_attr(not(feature = "vtk"), allow(unused_variables))]
 pub(crate) fn write_frames(
     view: &FrameView<'_>,
     dir: &Path,
     stress: f64,
-    with_contacts: bool,
+    output: &OutputSpec,
 ) -> Result<(), SceneError> {
     #[cfg(feature = "vtk")]
-    paraview::write(view, dir, stress, with_contacts)?;
+    paraview::write(view, dir, stress, output)?;
     #[cfg(feature = "plot")]
     write_pictures(view, dir, stress)?;
     Ok(())
@@ -85,7 +87,7 @@ fn write_pictures(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), S
 
 #[cfg(feature = "vtk")]
 mod paraview {
-    use super::{FrameView, SceneError};
+    use super::{FrameView, OutputSpec, SceneError};
     use crate::io::{frame_path, write_series, ContactNetwork, ParticleFrame, WallFrame};
     use crate::math::Vector;
     use crate::particles::ParticleStore;
@@ -95,9 +97,9 @@ mod paraview {
         view: &FrameView<'_>,
         dir: &Path,
         stress: f64,
-        with_contacts: bool,
+        output: &OutputSpec,
     ) -> Result<(), SceneError> {
-        let (p, layer) = (view.particles, view.layer);
+        let (p, layer, encoding) = (view.particles, view.layer, output.vtk_encoding);
         let frame = ParticleFrame {
             position: &p.position,
             radius: &p.radius,
@@ -110,12 +112,13 @@ mod paraview {
                 .map(|&id| layer.strength_of(id).unwrap_or(f64::INFINITY))
                 .collect(),
         };
-        frame.write_vtk(&frame_path(dir, "particles", stress))?;
-        WallFrame::of(view.walls, extent(p)).write_vtk(&frame_path(dir, "walls", stress))?;
+        frame.write_vtk(&frame_path(dir, "particles", stress), encoding)?;
+        let walls = WallFrame::of(view.walls, extent(p));
+        walls.write_vtk(&frame_path(dir, "walls", stress), encoding)?;
         let mut stems = vec!["particles", "walls"];
-        if with_contacts {
+        if output.vtk_contacts {
             let network = ContactNetwork::of(&p.position, view.contacts);
-            network.write_vtk(&frame_path(dir, "contacts", stress))?;
+            network.write_vtk(&frame_path(dir, "contacts", stress), encoding)?;
             stems.push("contacts");
         }
         stems

@@ -444,7 +444,7 @@ impl OedometerRun {
                 platen_height(&self.dem, self.platen),
             ],
         };
-        super::frames::write_frames(&view, dir, target, self.setup.output.vtk_contacts)
+        super::frames::write_frames(&view, dir, target, &self.setup.output)
     }
 
     /// Loads up to `max_levels` further levels (all remaining ones if `None`), writing

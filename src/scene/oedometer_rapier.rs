@@ -155,7 +155,7 @@ pub fn run_oedometer_rapier(
                     #[cfg(feature = "plot")]
                     cell: [(area / std::f64::consts::PI).sqrt(), state.platen_height],
                 };
-                super::frames::write_frames(&view, dir, target, setup.output.vtk_contacts)?;
+                super::frames::write_frames(&view, dir, target, &setup.output)?;
             }
         }
         gradings.push((stage.vertical_stress, passing));

@@ -6,6 +6,7 @@
 
 use super::polydata::{CellKind, Field, Polydata};
 use crate::contacts::{ContactSource, Partner};
+use crate::io::VtkEncoding;
 use crate::math::Vector;
 use crate::scene::SceneError;
 use std::path::Path;
@@ -70,9 +71,9 @@ impl ContactNetwork {
         self.data.cells.is_empty()
     }
 
-    /// Writes the network as an ASCII legacy-VTK file.
-    pub fn write_vtk(&self, path: &Path) -> Result<(), SceneError> {
-        self.data.write(path, "rapier-crush contacts")
+    /// Writes the network as a legacy-VTK file in `encoding`.
+    pub fn write_vtk(&self, path: &Path, encoding: VtkEncoding) -> Result<(), SceneError> {
+        self.data.write(path, "rapier-crush contacts", encoding)
     }
 }
 

@@ -1,5 +1,6 @@
 //! ParaView output: the particles, their contact network and the walls of one instant,
-//! each as an ASCII legacy-VTK polydata file, and per kind a file-series index that
+//! each as a legacy-VTK polydata file (binary or ASCII, [`crate::io::VtkEncoding`]),
+//! and per kind a file-series index that
 //! ParaView opens as one time series over the loading.
 
 mod contacts;

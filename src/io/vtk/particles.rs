@@ -3,6 +3,7 @@
 //! `radius`, colour by `q / strength` for how near each grain is to breaking).
 
 use super::polydata::{CellKind, Field, Polydata};
+use crate::io::VtkEncoding;
 use crate::math::Vector;
 use crate::scene::SceneError;
 use std::path::Path;
@@ -40,9 +41,10 @@ impl ParticleFrame<'_> {
         d
     }
 
-    /// Writes the frame as an ASCII legacy-VTK file.
-    pub fn write_vtk(&self, path: &Path) -> Result<(), SceneError> {
-        self.polydata().write(path, "rapier-crush particles")
+    /// Writes the frame as a legacy-VTK file in `encoding`.
+    pub fn write_vtk(&self, path: &Path, encoding: VtkEncoding) -> Result<(), SceneError> {
+        self.polydata()
+            .write(path, "rapier-crush particles", encoding)
     }
 }
 
@@ -61,7 +63,8 @@ mod tests {
             q: vec![1e6, 2e6],
             strength: vec![f64::INFINITY, 3e7],
         };
-        let text = frame.polydata().to_vtk("t");
+        let bytes = frame.polydata().encode("t", VtkEncoding::Ascii).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
         assert!(text.contains("VERTICES 2 4\n1 0\n1 1\n"), "{text}");
         assert!(text.contains("SCALARS strength double 1\nLOOKUP_TABLE default\n-1e0\n3e7\n"));
         assert!(text.contains("VECTORS velocity double\n0e0 0e0 0e0\n0e0 0e0 -1e-1\n"));

@@ -4,6 +4,7 @@
 //! the region the particles and platens occupy.
 
 use super::polydata::{CellKind, Field, Polydata};
+use crate::io::VtkEncoding;
 use crate::math::Vector;
 use crate::scene::SceneError;
 use crate::walls::{Wall, WallShape};
@@ -63,9 +64,9 @@ impl WallFrame {
         Self { data }
     }
 
-    /// Writes the walls as an ASCII legacy-VTK file.
-    pub fn write_vtk(&self, path: &Path) -> Result<(), SceneError> {
-        self.data.write(path, "rapier-crush walls")
+    /// Writes the walls as a legacy-VTK file in `encoding`.
+    pub fn write_vtk(&self, path: &Path, encoding: VtkEncoding) -> Result<(), SceneError> {
+        self.data.write(path, "rapier-crush walls", encoding)
     }
 }
 
