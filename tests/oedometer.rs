@@ -410,7 +410,7 @@ fn a_resumed_or_extended_run_gives_the_results_of_an_uninterrupted_one() {
 /// A run stopped inside a level, between two of its breakage passes, keeps that level's
 /// count in its checkpoint and resumes inside it: every level, the level it stopped in
 /// too, is the uninterrupted run's. Its pictures can be drawn again from the checkpoint
-/// of a recorded level, not from one inside a level.
+/// of a recorded level, not from one inside a level nor from a prepared sample.
 #[test]
 fn a_run_interrupted_inside_a_level_resumes_inside_it() {
     use rapier_crush::scene::SceneError;
@@ -422,6 +422,8 @@ fn a_run_interrupted_inside_a_level_resumes_inside_it() {
     // the run's own checkpoint every ten passes is. A call of 500 steps is shorter than
     // the breakage interval, so it stops at each pass in turn.
     let mut first = prepare(&reference.s, &reference.setup);
+    let err = first.write_frames(&reference.split).unwrap_err();
+    assert!(matches!(err, SceneError::NoLevelRecorded), "{err}");
     first.run(&reference.split, Some(1), false).unwrap();
     while first.passes_in_progress().unwrap_or(0) < 2 {
         let (steps, _) = first.advance(500).unwrap();

@@ -60,6 +60,10 @@ pub enum SceneError {
         /// Breakage passes of the level in progress (0 if none has been recorded yet).
         passes: u32,
     },
+    /// The checkpoint holds a prepared sample that no level has loaded yet, so there is
+    /// no recorded level to draw.
+    #[error("the checkpoint holds the prepared sample and no recorded level yet; run it first")]
+    NoLevelRecorded,
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

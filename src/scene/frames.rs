@@ -33,12 +33,15 @@ pub(crate) struct FrameView<'a> {
 }
 
 impl FrameView<'_> {
-    fn generations(&self) -> impl Iterator<Item = u32> + '_ {
+    /// Each particle's generation (0 for an original grain), read once for all the
+    /// pictures of a level.
+    fn generations(&self) -> Vec<u32> {
         let layer = self.layer;
         self.particles
             .id
             .iter()
-            .map(move |&id| layer.generation_of(id).unwrap_or(0))
+            .map(|&id| layer.generation_of(id).unwrap_or(0))
+            .collect()
     }
 }
 
@@ -53,23 +56,29 @@ pub(crate) fn write_frames(
     stress: f64,
     output: &OutputSpec,
 ) -> Result<(), SceneError> {
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    let generation = view.generations();
     #[cfg(feature = "vtk")]
-    paraview::write(view, dir, stress, output)?;
+    paraview::write(view, &generation, dir, stress, output)?;
     #[cfg(feature = "plot")]
-    write_pictures(view, dir, stress)?;
+    write_pictures(view, &generation, dir, stress)?;
     Ok(())
 }
 
 #[cfg(feature = "plot")]
-fn write_pictures(view: &FrameView<'_>, dir: &Path, stress: f64) -> Result<(), SceneError> {
+fn write_pictures(
+    view: &FrameView<'_>,
+    generation: &[u32],
+    dir: &Path,
+    stress: f64,
+) -> Result<(), SceneError> {
     use crate::io::level_path;
     let p = view.particles;
-    let generation: Vec<u32> = view.generations().collect();
     let mpa = stress / 1e6;
     let mut picture = crate::io::CellPicture {
         position: &p.position,
         radius: &p.radius,
-        generation: &generation,
+        generation,
         cell_radius: view.cell[0],
         height: view.cell[1],
         title: format!(
@@ -95,6 +104,7 @@ mod paraview {
 
     pub(super) fn write(
         view: &FrameView<'_>,
+        generation: &[u32],
         dir: &Path,
         stress: f64,
         output: &OutputSpec,
@@ -104,7 +114,7 @@ mod paraview {
             position: &p.position,
             radius: &p.radius,
             velocity: &p.velocity,
-            generation: view.generations().map(f64::from).collect(),
+            generation: generation.iter().copied().map(f64::from).collect(),
             q: layer.criterion_values(p, view.contacts),
             strength: p
                 .id

@@ -412,7 +412,8 @@ impl OedometerRun {
     /// features allow (the contact network as `output.vtk_contacts` says). For a run
     /// whose checkpoint is all that is left of a level, or to draw its pictures with
     /// this build. Returns the level's target stress (Pa). A run stopped inside a level
-    /// holds no recorded level's state and is refused ([`SceneError::NotAtLevel`]).
+    /// holds no recorded level's state and is refused ([`SceneError::NotAtLevel`]), as
+    /// is a prepared run that has loaded nothing yet ([`SceneError::NoLevelRecorded`]).
     #[cfg(any(feature = "vtk", feature = "plot"))]
     pub fn write_frames(&self, dir: &Path) -> Result<f64, SceneError> {
         let levels = self.summary.stages.len();
@@ -421,10 +422,8 @@ impl OedometerRun {
                 self.write_frames_at(dir, stage.target_stress)?;
                 Ok(stage.target_stress)
             }
-            (passes, _) => Err(SceneError::NotAtLevel {
-                levels,
-                passes: passes.unwrap_or(0),
-            }),
+            (None, None) => Err(SceneError::NoLevelRecorded),
+            (Some(passes), _) => Err(SceneError::NotAtLevel { levels, passes }),
         }
     }
 

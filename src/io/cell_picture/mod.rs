@@ -43,12 +43,12 @@ impl CellPicture<'_> {
     /// that 99 % of the grains do not pass, so that a few deep fines do not crowd the
     /// rest into the first colours; deeper grains take its colour.
     fn colour_scale(&self) -> (u32, bool) {
-        let mut g = self.generation.to_vec();
-        g.sort_unstable();
-        let Some(&deepest) = g.last() else {
+        let Some(&deepest) = self.generation.iter().max() else {
             return (0, false);
         };
-        let scale = g[((g.len() - 1) * 99).div_ceil(100)];
+        let mut g = self.generation.to_vec();
+        let rank = ((g.len() - 1) * 99).div_ceil(100);
+        let scale = *g.select_nth_unstable(rank).1;
         (scale, deepest > scale)
     }
 }
