@@ -5,7 +5,7 @@
 use crate::math::Vector;
 
 /// What a particle touches.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Partner {
     /// Another particle, by index in the particle store.
     Particle(usize),
@@ -14,7 +14,7 @@ pub enum Partner {
 }
 
 /// One active contact, seen from `particle`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactRecord {
     /// Index of the particle.
     pub particle: usize,

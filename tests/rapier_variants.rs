@@ -1114,3 +1114,148 @@ fn the_rapier_hertz_oedometer_halts_on_its_size_ratio() {
     assert!(summary.stages.len() < 8, "it stopped before its last level");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The rapier-hertz oedometer's summary without its wall times, which are all that
+/// differs between two runs of the same scenario and seed.
+fn physics_of(
+    mut s: rapier_crush::scene::OedometerSummary,
+) -> rapier_crush::scene::OedometerSummary {
+    s.wall_time = [0.0; 2];
+    for st in &mut s.stages {
+        st.wall_time = 0.0;
+    }
+    s
+}
+
+/// A crushing rapier-hertz oedometer checkpoints rapier's world with its grains: run one
+/// level, dropped, read back from the checkpoint alone, stopped by its flag at the first
+/// step of the next level (the checkpoint then holds that level in progress), read back
+/// again and run to the end, it records what the uninterrupted run records, bit for bit,
+/// and writes the same grading table.
+#[test]
+fn a_rapier_hertz_oedometer_resumes_from_its_checkpoint_bit_for_bit() {
+    use rapier_crush::scenario::Scenario;
+    use rapier_crush::scene::{OedometerRapierRun, SceneError, RAPIER_CHECKPOINT_FILE};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let text = ELASTIC_RAPIER_OEDOMETER
+        .replacen("\"single\"", "\"weibull\"", 1)
+        .replacen("1.0e12", "4.0e6", 1)
+        .replacen("0.001 }", "0.0005 }", 1);
+    for changed in ["\"weibull\"", "4.0e6", "0.0005 }"] {
+        assert!(text.contains(changed), "test setup: {changed}");
+    }
+    let s = Scenario::from_json(&text).unwrap();
+    let setup = s.oedometer_setup().unwrap();
+    let c = &s.common;
+    let prepare = || {
+        OedometerRapierRun::prepare(&setup, c.dem_config(), c.friction.wall, c.seed, false).unwrap()
+    };
+    let base = std::env::temp_dir().join(format!("crush-resume-rapier-{}", std::process::id()));
+    let (whole, split) = (base.join("whole"), base.join("split"));
+    std::fs::create_dir_all(&whole).unwrap();
+    std::fs::create_dir_all(&split).unwrap();
+    let reference = prepare().run(&whole, None, false).unwrap().clone();
+    assert!(reference.complete && reference.stages.len() == 2);
+    let [first, second] = [0, 1].map(|k| reference.stages[k].breakages);
+    assert!(
+        0 < first && first < second,
+        "grains break on both sides of the checkpoint ({first}, {second})"
+    );
+
+    prepare().run(&split, Some(1), false).unwrap();
+    assert!(split.join(RAPIER_CHECKPOINT_FILE).exists());
+    let mut resumed = OedometerRapierRun::resume(&split).unwrap();
+    assert_eq!(resumed.summary().stages.len(), 1);
+    let stop = std::sync::Arc::new(AtomicBool::new(true));
+    resumed.stop_on(stop.clone());
+    let err = resumed.run(&split, None, false).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SceneError::Interrupted {
+                levels: 1,
+                passes: 0,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    drop(resumed);
+    let mut resumed = OedometerRapierRun::resume(&split).unwrap();
+    assert_eq!(resumed.passes_in_progress(), Some(0));
+    stop.store(false, Ordering::Relaxed);
+    let continued = resumed.run(&split, None, false).unwrap().clone();
+    assert_eq!(physics_of(continued), physics_of(reference));
+    let psd = |dir: &std::path::Path| std::fs::read_to_string(dir.join("psd.csv")).unwrap();
+    assert_eq!(psd(&split), psd(&whole));
+    std::fs::remove_dir_all(&base).ok();
+}
+
+/// `crush run` of a rapier-hertz oedometer writes its checkpoint after every level, and
+/// `crush resume DIR --max-stress-mpa` carries it on to the new maximum; `crush frames`
+/// and `--neighbor`, which are `dem`'s, refuse it by name.
+#[test]
+fn crush_resume_continues_a_rapier_hertz_oedometer() {
+    use std::process::Command;
+    let dir = std::env::temp_dir().join(format!("crush-cli-rapier-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("elastic.json");
+    std::fs::write(&file, ELASTIC_RAPIER_OEDOMETER).unwrap();
+    let run_dir = dir.join("run");
+    let crush = |args: &[&std::ffi::OsStr]| {
+        Command::new(env!("CARGO_BIN_EXE_crush"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let rows = || {
+        let csv = std::fs::read_to_string(run_dir.join("compression.csv")).unwrap();
+        csv.lines().count() - 1
+    };
+    let out = crush(&[
+        "run".as_ref(),
+        file.as_os_str(),
+        "--out".as_ref(),
+        run_dir.as_os_str(),
+        "--max-stress-mpa".as_ref(),
+        "0.5".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(run_dir
+        .join(rapier_crush::scene::RAPIER_CHECKPOINT_FILE)
+        .exists());
+    assert_eq!(rows(), 1);
+    let resume = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec!["resume".as_ref(), run_dir.as_os_str()];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        crush(&args)
+    };
+    let out = resume(&["--neighbor", "{}"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--neighbor") && err.contains("rapier-hertz"),
+        "{err}"
+    );
+    let out = crush(&["frames".as_ref(), run_dir.as_os_str()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rapier-hertz"), "{err}");
+
+    let out = resume(&["--max-stress-mpa", "1", "--threads", "1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("resuming the rapier-hertz run"), "{err}");
+    assert_eq!(rows(), 2);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["complete"], true);
+    std::fs::remove_dir_all(&dir).ok();
+}

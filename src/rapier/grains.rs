@@ -18,10 +18,11 @@ use rapier3d_f64::dynamics::{RigidBodyBuilder, RigidBodyHandle, RigidBodySet};
 use rapier3d_f64::geometry::{Collider, ColliderBuilder, ColliderHandle};
 use rapier3d_f64::math::Pose;
 use rapier3d_f64::pipeline::{ActiveHooks, EventHandler, PhysicsHooks, PhysicsWorld};
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// Who resolves the grains' contacts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ContactMode {
     /// `rapier-hertz`: the project's Hertz–Mindlin law, applied as forces before each
     /// step; rapier integrates (symplectic Euler) but adds no contact response of its own.
@@ -36,7 +37,7 @@ pub enum ContactMode {
 }
 
 /// Settings of [`CrushableGrains`], built with chained setters.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GrainsConfig {
     /// Who resolves the contacts. Default: [`ContactMode::Hertz`].
     pub mode: ContactMode,
@@ -188,7 +189,7 @@ pub struct StepReport {
 
 /// A reaction force the layer added to one of the app's own bodies, taken back after
 /// the step so that the app's user forces are left as it set them.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Reaction {
     body: RigidBodyHandle,
     force: Vector,
@@ -198,6 +199,12 @@ struct Reaction {
 /// The grains of a rapier world and everything the crushing layer needs about them:
 /// their particle store (f64, mirrored from the bodies after every step), their contacts
 /// of the last step, and the crushing layer.
+///
+/// The grains serialise (serde) beside the app's own snapshot of its `PhysicsWorld`
+/// (rapier's `serde-serialize`, which this crate's `rapier` feature turns on): restored
+/// together between two steps, they go on bit for bit, as the `rapier-hertz`
+/// oedometer's checkpoint does ([`crate::scene::OedometerRapierRun`]). The buffers each
+/// step refills are left out.
 ///
 /// ```
 /// use rapier3d_f64::prelude::*;
@@ -223,6 +230,7 @@ struct Reaction {
 /// }
 /// assert!(grains.particles().position[0].z < 1e-3);
 /// ```
+#[derive(Serialize, Deserialize)]
 pub struct CrushableGrains {
     config: GrainsConfig,
     materials: Vec<Material>,
@@ -232,6 +240,8 @@ pub struct CrushableGrains {
 }
 
 /// Everything but the crushing layer, so that the layer can borrow it as its solver.
+/// Serialised with the grains, but for the buffers that each step refills.
+#[derive(Serialize, Deserialize)]
 struct GrainState {
     store: ParticleStore,
     bodies: Vec<RigidBodyHandle>,
@@ -254,12 +264,15 @@ struct GrainState {
     history: HashMap<(u64, u64), Vector>,
     reactions: Vec<Reaction>,
     /// Force and torque of each grain, reused from step to step.
+    #[serde(skip)]
     loads: (Vec<Vector>, Vec<Vector>),
     /// The previous step's history map, kept for its allocation.
+    #[serde(skip)]
     spare_history: HashMap<(u64, u64), Vector>,
     time: f64,
     dt_dirty: bool,
     /// Handles of the breakages applied during the current step.
+    #[serde(skip)]
     replaced: Vec<(GrainHandles, Vec<GrainHandles>)>,
     mode: ContactMode,
     friction: f64,

@@ -6,7 +6,7 @@
 use rapier3d_f64::geometry::ColliderHandle;
 
 /// Grain index of each collider handle, checked against the handle's generation.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct GrainIndex {
     /// Per arena slot: the generation of the handle stored there and its grain index.
     slots: Vec<Option<(u32, usize)>>,

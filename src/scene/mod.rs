@@ -22,7 +22,7 @@ pub use impact::{run_impact, ContactEpisode, ImpactSummary, ParticleOutcome, Wal
 pub use impact_rapier::run_impact_rapier;
 pub use oedometer::{run_oedometer, OedometerRun, OedometerSummary, Stage, CHECKPOINT_FILE};
 #[cfg(feature = "rapier")]
-pub use oedometer_rapier::run_oedometer_rapier;
+pub use oedometer_rapier::{run_oedometer_rapier, OedometerRapierRun, RAPIER_CHECKPOINT_FILE};
 pub use platen::PlatenServo;
 pub use preparation::{
     expand_radii, platen_height, prepare_oedometer, sample_diameters, PreparedSample,

@@ -17,7 +17,7 @@ use crate::contacts::ContactSource;
 use crate::equilibrium::unbalanced_force_ratio;
 use crate::io::Table;
 use crate::particles::ParticleStore;
-use crate::scenario::OedometerSetup;
+use crate::scenario::{LoadingSpec, OedometerSetup};
 use crate::solver::{DemConfig, DemSolver};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -344,30 +344,7 @@ impl OedometerRun {
     /// cannot be extended (its recorded levels already go back down), nor can the
     /// maximum be lowered.
     pub fn extend_to(&mut self, max_stress: f64) -> Result<(), SceneError> {
-        let loading = &mut self.setup.loading;
-        let refuse = |reason: String| SceneError::Extend {
-            max_stress_pa: max_stress,
-            reason,
-        };
-        if !max_stress.is_finite() {
-            return Err(refuse("it must be a finite stress".into()));
-        }
-        if loading.unload {
-            return Err(refuse(
-                "the run unloads after its maximum, so its levels cannot be continued upwards"
-                    .into(),
-            ));
-        }
-        if max_stress < loading.max_stress {
-            return Err(refuse(format!(
-                "it must not be below the run's max_stress of {} Pa",
-                loading.max_stress
-            )));
-        }
-        loading.max_stress = max_stress;
-        let all = targets(loading.increment, loading.max_stress, loading.unload);
-        self.summary.complete = self.summary.stages.len() >= all.len();
-        Ok(())
+        extend_loading(&mut self.setup.loading, &mut self.summary, max_stress)
     }
 
     /// Replaces the solver settings (time step, damping, density scaling, friction)
@@ -458,7 +435,8 @@ impl OedometerRun {
         max_levels: Option<usize>,
         progress: bool,
     ) -> Result<&OedometerSummary, SceneError> {
-        let (mut compression, mut psd) = self.rewrite_tables(dir)?;
+        let (mut compression, mut psd) =
+            rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
         let loading = self.setup.loading;
         let all = targets(loading.increment, loading.max_stress, loading.unload);
         let first = self.summary.stages.len();
@@ -601,19 +579,58 @@ impl OedometerRun {
             passes: self.passes_in_progress().unwrap_or(0),
         }
     }
+}
 
-    /// Recreates the two tables with the rows of the levels recorded so far.
-    fn rewrite_tables(&self, dir: &Path) -> Result<(Table, Table), SceneError> {
-        let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
-        let mut psd = Table::create(
-            &dir.join("psd.csv"),
-            &["vertical_stress", "size", "percent_passing"],
-        )?;
-        for (stage, (_, passing)) in self.summary.stages.iter().zip(&self.gradings) {
-            write_rows(&mut compression, &mut psd, stage, &self.sieves, passing)?;
-        }
-        Ok((compression, psd))
+/// Raises `loading.max_stress` to `max_stress` (Pa) for a run recorded in `summary`,
+/// which is then complete only if it has loaded every level of the new programme.
+/// Refused for a non-finite or lower maximum, and for a run that unloads.
+pub(super) fn extend_loading(
+    loading: &mut LoadingSpec,
+    summary: &mut OedometerSummary,
+    max_stress: f64,
+) -> Result<(), SceneError> {
+    let refuse = |reason: String| SceneError::Extend {
+        max_stress_pa: max_stress,
+        reason,
+    };
+    if !max_stress.is_finite() {
+        return Err(refuse("it must be a finite stress".into()));
     }
+    if loading.unload {
+        return Err(refuse(
+            "the run unloads after its maximum, so its levels cannot be continued upwards".into(),
+        ));
+    }
+    if max_stress < loading.max_stress {
+        return Err(refuse(format!(
+            "it must not be below the run's max_stress of {} Pa",
+            loading.max_stress
+        )));
+    }
+    loading.max_stress = max_stress;
+    let all = targets(loading.increment, loading.max_stress, loading.unload);
+    summary.complete = summary.stages.len() >= all.len();
+    Ok(())
+}
+
+/// Recreates `compression.csv` and `psd.csv` in `dir` with the rows of the levels
+/// recorded so far (`stages`, with their gradings over `sieves`), so that rows of a
+/// level interrupted before its checkpoint never survive a resume.
+pub(super) fn rewrite_tables(
+    dir: &Path,
+    stages: &[Stage],
+    gradings: &[(f64, Vec<f64>)],
+    sieves: &[f64],
+) -> Result<(Table, Table), SceneError> {
+    let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
+    let mut psd = Table::create(
+        &dir.join("psd.csv"),
+        &["vertical_stress", "size", "percent_passing"],
+    )?;
+    for (stage, (_, passing)) in stages.iter().zip(gradings) {
+        write_rows(&mut compression, &mut psd, stage, sieves, passing)?;
+    }
+    Ok((compression, psd))
 }
 
 /// Prepares and runs an oedometer scenario to its last level, writing `compression.csv`,

@@ -2,28 +2,35 @@
 //! (radius expansion and seating are the same code, so both variants start from the
 //! same packing), then handed to a rapier world as [`CrushableGrains`] inside the cell's
 //! analytic walls and loaded with the same protocol, records and files as
-//! [`run_oedometer`](super::run_oedometer). No checkpoint is written: rapier's own state
-//! (broad and narrow phase) is not serialised here, so such a run cannot be resumed.
+//! [`OedometerRun`](super::OedometerRun). Its checkpoint, [`RAPIER_CHECKPOINT_FILE`],
+//! holds rapier's own snapshot of the world (bodies, colliders, broad and narrow phase,
+//! islands) beside the grains and the records, after every level and when a stop is
+//! asked for inside one, so that [`OedometerRapierRun::resume`] continues bit for bit.
 
 use super::error::SceneError;
+use super::level::stop_asked;
 #[cfg(feature = "plot")]
 use super::oedometer::plots;
 use super::oedometer::{
-    past_size_ratio, print_halt, print_progress, sieves_for, stage_of, targets, write_rows,
-    CellState, Held, OedometerSummary, COMPRESSION_COLUMNS, SEATING_FRACTION,
+    extend_loading, past_size_ratio, print_halt, print_progress, rewrite_tables, sieves_for,
+    stage_of, targets, write_rows, CellState, Held, OedometerSummary, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
 use crate::analysis::{percent_passing, voids_ratio, CompressionAnalysis};
 use crate::contacts::Partner;
 use crate::io::Table;
+use crate::math::Vector;
 use crate::rapier::convert::to_rapier;
 use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
 use crate::scenario::OedometerSetup;
 use crate::solver::DemConfig;
 use rand::SeedableRng;
 use rapier3d_f64::pipeline::PhysicsWorld;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Index of the top platen among the cell's walls (cylinder, bottom, top).
@@ -31,120 +38,283 @@ const PLATEN: usize = 2;
 /// Steps between checks of the step against the contacts' stability limit.
 const STABILITY_INTERVAL: u64 = 100;
 
+/// The checkpoint file of a `rapier-hertz` oedometer in its run directory (the `dem`
+/// one is [`CHECKPOINT_FILE`](super::CHECKPOINT_FILE)).
+pub const RAPIER_CHECKPOINT_FILE: &str = "checkpoint_rapier.cbor";
+/// Format version of [`RAPIER_CHECKPOINT_FILE`].
+const RAPIER_CHECKPOINT_VERSION: u32 = 1;
+
 /// The grains, their world and the step count.
+#[derive(Serialize, Deserialize)]
 struct Cell {
     world: PhysicsWorld,
     grains: CrushableGrains,
     steps: u64,
 }
 
-/// Prepares the sample with `dem` and loads it through `rapier-hertz`, writing
-/// `compression.csv`, `psd.csv`, `summary.json` and the plots into `dir` after every
-/// level. `progress` prints a line per level.
-pub fn run_oedometer_rapier(
-    setup: &OedometerSetup,
-    config: DemConfig,
-    wall_friction: f64,
+/// What a level in progress has counted so far, kept in the run (and its checkpoint)
+/// so that a level left part-way goes on with its count.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct RapierLevel {
+    passes: u32,
+    /// Deepest wall overlap δ/r at any step so far.
+    deepest: f64,
+    /// Steps the stability check lowered.
+    reductions: u64,
+}
+
+/// An oedometer loaded through `rapier-hertz`, level by level, with a checkpoint after
+/// each level: prepared by [`Self::prepare`] or read back by [`Self::resume`], loaded
+/// by [`Self::run`].
+#[derive(Serialize, Deserialize)]
+pub struct OedometerRapierRun {
+    version: u32,
+    setup: OedometerSetup,
     seed: u64,
-    dir: &Path,
-    progress: bool,
-) -> Result<OedometerSummary, SceneError> {
-    let started = Instant::now();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let seating = SEATING_FRACTION * setup.loading.increment;
-    let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
-    let (dem, area) = (prepared.dem, prepared.area);
-    let solid = dem.particles().solid_volume();
-    let mass0 = dem.particles().total_mass();
-    let e0 = voids_ratio(area, platen_height(&dem, prepared.platen), solid);
-    let mut cell = Cell {
-        world: PhysicsWorld::new(),
-        grains: CrushableGrains::new(
-            setup.materials.clone(),
-            GrainsConfig {
-                release_time: setup.release_time,
-                ..GrainsConfig::from_dem(&config, ContactMode::Hertz)
-            },
-            // The same strength stream as the `dem` oedometer.
-            Some((setup.strength, setup.breakage)),
-            seed ^ 0x9e37_79b9_7f4a_7c15,
-        ),
-        steps: 0,
-    };
-    cell.world.gravity = to_rapier(&config.gravity);
-    for wall in dem.walls() {
-        cell.grains
-            .add_wall(*wall)
-            .map_err(|e| SceneError::Unstable(e.to_string()))?;
-    }
-    let p = dem.particles();
-    for i in 0..p.len() {
-        let sphere = crate::particles::Sphere {
-            velocity: p.velocity[i],
-            angular_velocity: p.angular_velocity[i],
-            ..crate::particles::Sphere::at_rest(p.position[i], p.radius[i], p.material[i])
+    /// Gravity on the grains (m/s²), which a static packing's contacts balance.
+    gravity: Vector,
+    cell: Cell,
+    servo: PlatenServo,
+    /// Cross-section of the cell (m²).
+    area: f64,
+    /// Solid volume of the sample (m³), which breakage conserves.
+    solid: f64,
+    /// Initial total mass (kg).
+    mass0: f64,
+    /// Sieve sizes of the gradings (m).
+    sieves: Vec<f64>,
+    summary: OedometerSummary,
+    /// Percent passing at each recorded level, with its vertical stress (Pa).
+    gradings: Vec<(f64, Vec<f64>)>,
+    /// The level being loaded, if one was left part-way.
+    level: Option<RapierLevel>,
+    /// The flag that asks [`Self::run`] to stop (see [`Self::stop_on`]); not part of
+    /// the checkpoint.
+    #[serde(skip)]
+    stop: Option<Arc<AtomicBool>>,
+}
+
+impl OedometerRapierRun {
+    /// Prepares the sample with `dem` (radius expansion and seating, as
+    /// [`OedometerRun::prepare`](super::OedometerRun::prepare) does, to the same packing)
+    /// and hands it to a rapier world; no level is loaded yet.
+    pub fn prepare(
+        setup: &OedometerSetup,
+        config: DemConfig,
+        wall_friction: f64,
+        seed: u64,
+        progress: bool,
+    ) -> Result<Self, SceneError> {
+        let started = Instant::now();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let seating = SEATING_FRACTION * setup.loading.increment;
+        let prepared = prepare_oedometer(setup, config, wall_friction, seating, &mut rng)?;
+        let (dem, area) = (prepared.dem, prepared.area);
+        let solid = dem.particles().solid_volume();
+        let e0 = voids_ratio(area, platen_height(&dem, prepared.platen), solid);
+        let mut cell = Cell {
+            world: PhysicsWorld::new(),
+            grains: CrushableGrains::new(
+                setup.materials.clone(),
+                GrainsConfig {
+                    release_time: setup.release_time,
+                    ..GrainsConfig::from_dem(&config, ContactMode::Hertz)
+                },
+                // The same strength stream as the `dem` oedometer.
+                Some((setup.strength, setup.breakage)),
+                seed ^ 0x9e37_79b9_7f4a_7c15,
+            ),
+            steps: 0,
         };
-        cell.grains.insert_grain(&mut cell.world, sphere);
-    }
-    let prep_time = started.elapsed().as_secs_f64();
-    if progress {
-        eprintln!(
-            "prepared {} particles with dem in {prep_time:.1} s: e0 = {e0:.4}; loading through rapier-hertz",
-            p.len()
-        );
-    }
-    let sieves = sieves_for(setup);
-    let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
-    let mut psd = Table::create(
-        &dir.join("psd.csv"),
-        &["vertical_stress", "size", "percent_passing"],
-    )?;
-    let mut summary = OedometerSummary {
-        initial_voids_ratio: e0,
-        seating_stress: seating,
-        compression: CompressionAnalysis::default(),
-        stages: Vec::new(),
-        mass_error: 0.0,
-        initial_particles: p.len(),
-        wall_time: [prep_time, 0.0],
-        complete: false,
-        halted: false,
-    };
-    let mut gradings: Vec<(f64, Vec<f64>)> = Vec::new();
-    let loading = setup.loading;
-    let all = targets(loading.increment, loading.max_stress, loading.unload);
-    let mut servo = PlatenServo::new(loading.max_platen_speed, 0.2 * loading.increment);
-    let clock = Instant::now();
-    for (level, &target) in all.iter().enumerate() {
-        let held = hold_level(
-            &mut cell,
-            &mut servo,
+        cell.world.gravity = to_rapier(&config.gravity);
+        for wall in dem.walls() {
+            cell.grains
+                .add_wall(*wall)
+                .map_err(|e| SceneError::Unstable(e.to_string()))?;
+        }
+        let p = dem.particles();
+        for i in 0..p.len() {
+            let sphere = crate::particles::Sphere {
+                velocity: p.velocity[i],
+                angular_velocity: p.angular_velocity[i],
+                ..crate::particles::Sphere::at_rest(p.position[i], p.radius[i], p.material[i])
+            };
+            cell.grains.insert_grain(&mut cell.world, sphere);
+        }
+        let prep_time = started.elapsed().as_secs_f64();
+        if progress {
+            eprintln!(
+                "prepared {} particles with dem in {prep_time:.1} s: e0 = {e0:.4}; loading through rapier-hertz",
+                p.len()
+            );
+        }
+        let loading = setup.loading;
+        Ok(Self {
+            version: RAPIER_CHECKPOINT_VERSION,
+            setup: setup.clone(),
+            seed,
+            gravity: config.gravity,
+            servo: PlatenServo::new(loading.max_platen_speed, 0.2 * loading.increment),
             area,
-            target,
-            setup,
-            loading.stress_tolerance,
-        )?;
-        let wall = clock.elapsed().as_secs_f64();
-        let g = &cell.grains;
+            solid,
+            mass0: p.total_mass(),
+            sieves: sieves_for(setup),
+            summary: OedometerSummary {
+                initial_voids_ratio: e0,
+                seating_stress: seating,
+                compression: CompressionAnalysis::default(),
+                stages: Vec::new(),
+                mass_error: 0.0,
+                initial_particles: p.len(),
+                wall_time: [prep_time, 0.0],
+                complete: false,
+                halted: false,
+            },
+            gradings: Vec::new(),
+            level: None,
+            stop: None,
+            cell,
+        })
+    }
+
+    /// Reads the checkpoint of an interrupted run from `dir`
+    /// ([`RAPIER_CHECKPOINT_FILE`]).
+    pub fn resume(dir: &Path) -> Result<Self, SceneError> {
+        let path = dir.join(RAPIER_CHECKPOINT_FILE);
+        let run: Self = crate::io::read_cbor(&path)?;
+        if run.version != RAPIER_CHECKPOINT_VERSION {
+            return Err(SceneError::Checkpoint {
+                path: path.display().to_string(),
+                reason: format!(
+                    "format version {} is not the supported {RAPIER_CHECKPOINT_VERSION}",
+                    run.version
+                ),
+            });
+        }
+        Ok(run)
+    }
+
+    /// Writes the run's checkpoint into `dir` now; [`Self::resume`] continues from it.
+    pub fn save(&self, dir: &Path) -> Result<(), SceneError> {
+        crate::io::write_cbor(&dir.join(RAPIER_CHECKPOINT_FILE), self)
+    }
+
+    /// Makes [`Self::run`] watch `flag`: once it is set, the run leaves the level it is
+    /// loading at the end of the current step, writes its checkpoint with that level in
+    /// progress and returns [`SceneError::Interrupted`]; [`Self::resume`] then continues
+    /// bit for bit.
+    pub fn stop_on(&mut self, flag: Arc<AtomicBool>) {
+        self.stop = Some(flag);
+    }
+
+    /// Raises the run's `loading.max_stress` to `max_stress` (Pa), as
+    /// [`OedometerRun::extend_to`](super::OedometerRun::extend_to) does.
+    pub fn extend_to(&mut self, max_stress: f64) -> Result<(), SceneError> {
+        extend_loading(&mut self.setup.loading, &mut self.summary, max_stress)
+    }
+
+    /// The breakage passes of the level in progress, if one was left part-way.
+    pub fn passes_in_progress(&self) -> Option<u32> {
+        self.level.map(|l| l.passes)
+    }
+
+    /// The records so far.
+    pub fn summary(&self) -> &OedometerSummary {
+        &self.summary
+    }
+
+    /// The grains, in their state after the last step.
+    pub fn grains(&self) -> &CrushableGrains {
+        &self.cell.grains
+    }
+
+    /// Loads up to `max_levels` further levels (all remaining ones if `None`), writing
+    /// `compression.csv`, `psd.csv`, `summary.json`, the plots and frames and the
+    /// checkpoint into `dir` after each; the tables are rewritten from the recorded
+    /// levels first. `progress` prints a line per level. Returns the summary, or
+    /// [`SceneError::Interrupted`] once the flag given to [`Self::stop_on`] is set.
+    pub fn run(
+        &mut self,
+        dir: &Path,
+        max_levels: Option<usize>,
+        progress: bool,
+    ) -> Result<&OedometerSummary, SceneError> {
+        let (mut compression, mut psd) =
+            rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
+        let loading = self.setup.loading;
+        let all = targets(loading.increment, loading.max_stress, loading.unload);
+        let first = self.summary.stages.len();
+        let last = if self.summary.halted {
+            first
+        } else {
+            max_levels.map_or(all.len(), |n| (first + n).min(all.len()))
+        };
+        let clock = Instant::now();
+        let wall_before = self.summary.wall_time[1];
+        for (level, &target) in all.iter().enumerate().take(last).skip(first) {
+            let Some(held) = self.hold_level(target)? else {
+                self.summary.wall_time[1] = wall_before + clock.elapsed().as_secs_f64();
+                self.save(dir)?;
+                return Err(SceneError::Interrupted {
+                    checkpoint: dir.join(RAPIER_CHECKPOINT_FILE).display().to_string(),
+                    levels: self.summary.stages.len(),
+                    passes: self.passes_in_progress().unwrap_or(0),
+                });
+            };
+            let wall = wall_before + clock.elapsed().as_secs_f64();
+            self.record(
+                dir,
+                (&mut compression, &mut psd),
+                level,
+                all.len(),
+                held,
+                wall,
+            )?;
+            if progress {
+                print_progress(&self.summary.stages, all.len() - level - 1);
+            }
+            self.save(dir)?;
+            if held.halted {
+                if progress {
+                    print_halt(self.summary.stages.last(), loading.halt_size_ratio);
+                }
+                break;
+            }
+        }
+        Ok(&self.summary)
+    }
+
+    /// Records the level just held at `target`: its rows, frames, summary and plots.
+    fn record(
+        &mut self,
+        dir: &Path,
+        (compression, psd): (&mut Table, &mut Table),
+        level: usize,
+        levels: usize,
+        held: Held,
+        wall: f64,
+    ) -> Result<(), SceneError> {
+        let target = self.target_of(level);
+        let g = &self.cell.grains;
         let state = CellState {
             particles: g.particles(),
             contacts: g.contact_source(),
             platen_force: g.walls()[PLATEN].force.z,
             platen_height: g.walls()[PLATEN].shape.origin().z,
             time: g.time(),
-            steps: cell.steps,
-            time_step: cell.world.integration_parameters.dt,
+            steps: self.cell.steps,
+            time_step: self.cell.world.integration_parameters.dt,
             breakages: g.layer().map_or(0, |l| l.events().len()),
-            gravity: config.gravity,
+            gravity: self.gravity,
         };
-        let stage = stage_of(&state, (area, solid), target, held, wall);
+        let stage = stage_of(&state, (self.area, self.solid), target, held, wall);
         let q = g.particles();
         let diameters: Vec<f64> = q.radius.iter().map(|r| 2.0 * r).collect();
-        let passing = percent_passing(&diameters, &q.mass, &sieves);
-        write_rows(&mut compression, &mut psd, &stage, &sieves, &passing)?;
+        let passing = percent_passing(&diameters, &q.mass, &self.sieves);
+        write_rows(compression, psd, &stage, &self.sieves, &passing)?;
         #[cfg(any(feature = "vtk", feature = "plot"))]
         if let Some(layer) = g.layer() {
-            if setup.output.wants_frame(level, all.len(), target) {
+            if self.setup.output.wants_frame(level, levels, target) {
                 let view = super::frames::FrameView {
                     particles: q,
                     #[cfg(feature = "vtk")]
@@ -153,90 +323,110 @@ pub fn run_oedometer_rapier(
                     walls: g.walls(),
                     layer,
                     #[cfg(feature = "plot")]
-                    cell: [(area / std::f64::consts::PI).sqrt(), state.platen_height],
+                    cell: [
+                        (self.area / std::f64::consts::PI).sqrt(),
+                        state.platen_height,
+                    ],
                 };
-                super::frames::write_frames(&view, dir, target, &setup.output)?;
+                super::frames::write_frames(&view, dir, target, &self.setup.output)?;
             }
         }
-        gradings.push((stage.vertical_stress, passing));
-        summary.stages.push(stage);
-        if progress {
-            print_progress(&summary.stages, all.len() - level - 1);
-        }
-        summary.mass_error = (q.total_mass() / mass0 - 1.0).abs();
+        let mass = q.total_mass();
+        self.gradings.push((stage.vertical_stress, passing));
+        self.summary.stages.push(stage);
+        let summary = &mut self.summary;
+        summary.mass_error = (mass / self.mass0 - 1.0).abs();
         summary.wall_time[1] = wall;
-        summary.complete = level + 1 == all.len();
+        summary.complete = level + 1 == levels;
         summary.halted = held.halted;
         summary.compression = summary.loading_analysis();
-        crate::io::write_json(&dir.join("summary.json"), &summary)?;
+        crate::io::write_json(&dir.join("summary.json"), summary)?;
         #[cfg(feature = "plot")]
-        plots::write_all(dir, &summary, &sieves, &gradings)?;
-        if held.halted {
-            if progress {
-                print_halt(summary.stages.last(), loading.halt_size_ratio);
-            }
-            break;
-        }
+        plots::write_all(dir, summary, &self.sieves, &self.gradings)?;
+        Ok(())
     }
-    Ok(summary)
-}
 
-/// The `dem` oedometer's level protocol on a rapier cell: servo to `target`, and at
-/// every breakage pass the layer runs test whether nothing broke, the stress is within
-/// tolerance and the platen is at rest.
-fn hold_level(
-    cell: &mut Cell,
-    servo: &mut PlatenServo,
-    area: f64,
-    target: f64,
-    setup: &OedometerSetup,
-    tolerance: f64,
-) -> Result<Held, SceneError> {
-    let (mut passes, mut deepest, mut reductions) = (0, 0.0_f64, 0);
-    loop {
-        let g = &mut cell.grains;
-        let stress = g.walls()[PLATEN].force.z / area;
-        let speed = servo.next_speed(cell.world.integration_parameters.dt, stress, target);
-        g.walls_mut()[PLATEN].velocity.z = -speed;
-        let report = g.step(&mut cell.world, &(), &());
-        cell.steps += 1;
-        let radius = &g.particles().radius;
-        for c in g.contacts() {
-            if let Partner::Wall(k) = c.partner {
-                // After a breakage the records still index the store before it.
-                if let (true, Some(r)) = (k < g.walls().len(), radius.get(c.particle)) {
-                    deepest = deepest.max(c.overlap / r);
+    /// The target stress (Pa) of level `level` (from 0).
+    fn target_of(&self, level: usize) -> f64 {
+        let loading = self.setup.loading;
+        targets(loading.increment, loading.max_stress, loading.unload)[level]
+    }
+
+    /// The `dem` oedometer's level protocol on the rapier cell: servo to `target`, and
+    /// at every breakage pass the layer runs test whether nothing broke, the stress is
+    /// within tolerance and the platen is at rest. Returns how the level was held, or
+    /// `None` if a stop was asked for first, the level left in progress.
+    fn hold_level(&mut self, target: f64) -> Result<Option<Held>, SceneError> {
+        let loading = self.setup.loading;
+        let (cell, servo, area) = (&mut self.cell, &mut self.servo, self.area);
+        let level = self.level.get_or_insert_with(RapierLevel::default);
+        loop {
+            if stop_asked(self.stop.as_deref()) {
+                return Ok(None);
+            }
+            let g = &mut cell.grains;
+            let stress = g.walls()[PLATEN].force.z / area;
+            let speed = servo.next_speed(cell.world.integration_parameters.dt, stress, target);
+            g.walls_mut()[PLATEN].velocity.z = -speed;
+            let report = g.step(&mut cell.world, &(), &());
+            cell.steps += 1;
+            let radius = &g.particles().radius;
+            for c in g.contacts() {
+                if let Partner::Wall(k) = c.partner {
+                    // After a breakage the records still index the store before it.
+                    if let (true, Some(r)) = (k < g.walls().len(), radius.get(c.particle)) {
+                        level.deepest = level.deepest.max(c.overlap / r);
+                    }
                 }
             }
-        }
-        if cell.steps % STABILITY_INTERVAL == 0 {
-            let lowered = g
-                .enforce_stability(&mut cell.world)
-                .map_err(SceneError::Unstable)?;
-            reductions += u64::from(lowered.is_some());
-            g.particles()
-                .check_finite(g.time())
-                .map_err(SceneError::Unstable)?;
-        }
-        if !report.pass {
-            continue;
-        }
-        let broke = report.broken.len();
-        passes += 1;
-        let stress = g.walls()[PLATEN].force.z / area;
-        let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
-        let settled = broke == 0 && at_rest && (stress / target - 1.0).abs() < tolerance;
-        let halted = broke > 0 && past_size_ratio(g.particles(), setup.loading.halt_size_ratio);
-        if settled || halted || passes >= setup.loading.max_passes {
-            return Ok(Held {
-                converged: settled,
-                passes,
-                deepest_wall_overlap: deepest,
-                time_step_reductions: reductions,
-                inertia_raises: 0,
-                buried_in_walls: 0,
-                halted,
-            });
+            if cell.steps % STABILITY_INTERVAL == 0 {
+                let lowered = g
+                    .enforce_stability(&mut cell.world)
+                    .map_err(SceneError::Unstable)?;
+                level.reductions += u64::from(lowered.is_some());
+                g.particles()
+                    .check_finite(g.time())
+                    .map_err(SceneError::Unstable)?;
+            }
+            if !report.pass {
+                continue;
+            }
+            let broke = report.broken.len();
+            level.passes += 1;
+            let stress = g.walls()[PLATEN].force.z / area;
+            let at_rest = servo.speed.abs() < 0.01 * servo.max_speed;
+            let settled =
+                broke == 0 && at_rest && (stress / target - 1.0).abs() < loading.stress_tolerance;
+            let halted = broke > 0 && past_size_ratio(g.particles(), loading.halt_size_ratio);
+            if settled || halted || level.passes >= loading.max_passes {
+                let held = Held {
+                    converged: settled,
+                    passes: level.passes,
+                    deepest_wall_overlap: level.deepest,
+                    time_step_reductions: level.reductions,
+                    inertia_raises: 0,
+                    buried_in_walls: 0,
+                    halted,
+                };
+                self.level = None;
+                return Ok(Some(held));
+            }
         }
     }
+}
+
+/// Prepares the sample with `dem` and loads it through `rapier-hertz` to its last level
+/// ([`OedometerRapierRun`]), writing `compression.csv`, `psd.csv`, `summary.json`, the
+/// plots, frames and the checkpoint into `dir` after every level. `progress` prints a
+/// line per level.
+pub fn run_oedometer_rapier(
+    setup: &OedometerSetup,
+    config: DemConfig,
+    wall_friction: f64,
+    seed: u64,
+    dir: &Path,
+    progress: bool,
+) -> Result<OedometerSummary, SceneError> {
+    let mut run = OedometerRapierRun::prepare(setup, config, wall_friction, seed, progress)?;
+    run.run(dir, None, progress).cloned()
 }

@@ -11,8 +11,8 @@ use rapier_crush::io::{create_run_dir, write_json};
 use rapier_crush::rapier::ContactMode;
 use rapier_crush::scenario::{Kind, NeighborSpec, Scenario, SolverKind};
 use rapier_crush::scene::{
-    run_impact, run_impact_rapier, run_oedometer_rapier, run_single_particle,
-    run_single_particle_rapier, OedometerRun, OedometerSummary, SceneError,
+    run_impact, run_impact_rapier, run_single_particle, run_single_particle_rapier,
+    OedometerRapierRun, OedometerRun, OedometerSummary, SceneError, RAPIER_CHECKPOINT_FILE,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -126,7 +126,7 @@ fn interrupted(e: &anyhow::Error) -> bool {
 /// returns [`SceneError::Interrupted`]. A second such signal ends the process at once,
 /// for a run stuck in writing; the checkpoint of the last level or pause is then what
 /// remains.
-fn stop_on_signals(run: &mut OedometerRun) -> Result<()> {
+fn stop_on_signals() -> Result<Arc<AtomicBool>> {
     use signal_hook::{consts::TERM_SIGNALS, flag};
     let stop = Arc::new(AtomicBool::new(false));
     for &signal in TERM_SIGNALS {
@@ -136,8 +136,7 @@ fn stop_on_signals(run: &mut OedometerRun) -> Result<()> {
             .context("installing the signal handlers")?;
         flag::register(signal, Arc::clone(&stop)).context("installing the signal handlers")?;
     }
-    run.stop_on(stop);
-    Ok(())
+    Ok(stop)
 }
 
 /// Adds to an interrupted run's error the command that continues it from `dir`.
@@ -189,6 +188,15 @@ fn run(cli: Cli) -> Result<()> {
             max_stress_mpa,
             neighbor,
         } => {
+            if dir.join(RAPIER_CHECKPOINT_FILE).exists() {
+                if neighbor.is_some() {
+                    anyhow::bail!(
+                        "--neighbor: {} is a rapier-hertz run, whose candidates rapier's broad phase finds; the neighbour settings are `dem`'s",
+                        dir.display()
+                    );
+                }
+                return in_threads(threads, || resume_rapier(&dir, max_stress_mpa));
+            }
             let mut run = OedometerRun::resume(&dir)?;
             if let Some(mpa) = max_stress_mpa {
                 run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
@@ -217,7 +225,7 @@ fn run(cli: Cli) -> Result<()> {
                 dir.display(),
                 run.summary().stages.len()
             );
-            stop_on_signals(&mut run)?;
+            run.stop_on(stop_on_signals()?);
             let summary = in_threads(threads, || Ok(run.run(&dir, None, true)?));
             let summary = with_resume_hint(summary, &dir)
                 .with_context(|| format!("resuming {}", dir.display()))?;
@@ -227,6 +235,13 @@ fn run(cli: Cli) -> Result<()> {
         }
         #[cfg(any(feature = "vtk", feature = "plot"))]
         Command::Frames { dir } => {
+            if dir.join(RAPIER_CHECKPOINT_FILE).exists() {
+                anyhow::bail!(
+                    "{} is a rapier-hertz run: `crush frames` redraws `dem` runs from their {}; a rapier-hertz run writes its frames as it loads",
+                    dir.display(),
+                    rapier_crush::scene::CHECKPOINT_FILE
+                );
+            }
             let run = OedometerRun::resume(&dir)?;
             let target = run
                 .write_frames(&dir)
@@ -243,6 +258,35 @@ fn run(cli: Cli) -> Result<()> {
         Command::Ensemble(args) => ensemble::run(&args),
         Command::Bench(args) => in_threads(args.threads, || bench::run(&args)),
     }
+}
+
+/// `crush resume DIR` for a `rapier-hertz` oedometer ([`RAPIER_CHECKPOINT_FILE`]),
+/// extended to `max_stress_mpa` if given.
+fn resume_rapier(dir: &Path, max_stress_mpa: Option<f64>) -> Result<()> {
+    let mut run = OedometerRapierRun::resume(dir)?;
+    if let Some(mpa) = max_stress_mpa {
+        run.extend_to(mpa * 1e6).context("--max-stress-mpa")?;
+    }
+    let summary = run.summary();
+    if summary.complete || summary.halted {
+        eprintln!("{} is already at its end; nothing to resume", dir.display());
+        return Ok(());
+    }
+    let inside = match run.passes_in_progress() {
+        Some(passes) => format!(", inside the next after {passes} of its breakage passes"),
+        None => String::new(),
+    };
+    eprintln!(
+        "resuming the rapier-hertz run {} after {} recorded levels{inside}",
+        dir.display(),
+        summary.stages.len()
+    );
+    run.stop_on(stop_on_signals()?);
+    let summary = with_resume_hint(run.run(dir, None, true).map_err(Into::into), dir)
+        .with_context(|| format!("resuming {}", dir.display()))?;
+    report_oedometer(summary);
+    println!("results in {}", dir.display());
+    Ok(())
 }
 
 /// Name of the copy of the scenario, as run, in a run directory.
@@ -374,12 +418,12 @@ fn run_scenario(s: &Scenario, dir: &std::path::Path) -> Result<()> {
             let (config, wall, seed) =
                 (s.common.dem_config(), s.common.friction.wall, s.common.seed);
             if s.common.solver == SolverKind::RapierHertz {
-                report_oedometer(&run_oedometer_rapier(
-                    &setup, config, wall, seed, dir, true,
-                )?);
+                let mut run = OedometerRapierRun::prepare(&setup, config, wall, seed, true)?;
+                run.stop_on(stop_on_signals()?);
+                report_oedometer(run.run(dir, None, true)?);
             } else {
                 let mut run = OedometerRun::prepare(&setup, config, wall, seed, true)?;
-                stop_on_signals(&mut run)?;
+                run.stop_on(stop_on_signals()?);
                 report_oedometer(run.run(dir, None, true)?);
             }
         }
