@@ -1131,7 +1131,8 @@ fn physics_of(
 /// level, dropped, read back from the checkpoint alone, stopped by its flag at the first
 /// step of the next level (the checkpoint then holds that level in progress), read back
 /// again and run to the end, it records what the uninterrupted run records, bit for bit,
-/// and writes the same grading table.
+/// and writes the same grading table. Inside the level it has no recorded level's
+/// pictures to draw.
 #[test]
 fn a_rapier_hertz_oedometer_resumes_from_its_checkpoint_bit_for_bit() {
     use rapier_crush::scenario::Scenario;
@@ -1183,6 +1184,20 @@ fn a_rapier_hertz_oedometer_resumes_from_its_checkpoint_bit_for_bit() {
     drop(resumed);
     let mut resumed = OedometerRapierRun::resume(&split).unwrap();
     assert_eq!(resumed.passes_in_progress(), Some(0));
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    {
+        let err = resumed.write_frames(&split).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                SceneError::NotAtLevel {
+                    levels: 1,
+                    passes: 0
+                }
+            ),
+            "{err}"
+        );
+    }
     stop.store(false, Ordering::Relaxed);
     let continued = resumed.run(&split, None, false).unwrap().clone();
     assert_eq!(physics_of(continued), physics_of(reference));
@@ -1192,8 +1207,9 @@ fn a_rapier_hertz_oedometer_resumes_from_its_checkpoint_bit_for_bit() {
 }
 
 /// `crush run` of a rapier-hertz oedometer writes its checkpoint after every level, and
-/// `crush resume DIR --max-stress-mpa` carries it on to the new maximum; `crush frames`
-/// and `--neighbor`, which are `dem`'s, refuse it by name.
+/// `crush resume DIR --max-stress-mpa` carries it on to the new maximum; `--neighbor`,
+/// which is `dem`'s, refuses it by name; `crush frames` draws the last level's pictures
+/// again from the checkpoint, byte for byte the ones the run wrote.
 #[test]
 fn crush_resume_continues_a_rapier_hertz_oedometer() {
     use std::process::Command;
@@ -1243,10 +1259,6 @@ fn crush_resume_continues_a_rapier_hertz_oedometer() {
         err.contains("--neighbor") && err.contains("rapier-hertz"),
         "{err}"
     );
-    let out = crush(&["frames".as_ref(), run_dir.as_os_str()]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("rapier-hertz"), "{err}");
 
     let out = resume(&["--max-stress-mpa", "1", "--threads", "1"]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -1257,5 +1269,30 @@ fn crush_resume_continues_a_rapier_hertz_oedometer() {
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
             .unwrap();
     assert_eq!(summary["complete"], true);
+
+    if cfg!(any(feature = "vtk", feature = "plot")) {
+        let last_level: Vec<_> = std::fs::read_dir(&run_dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.to_string_lossy().contains("_0001.00MPa."))
+            .collect();
+        assert!(!last_level.is_empty());
+        let written: Vec<Vec<u8>> = last_level
+            .iter()
+            .map(|p| std::fs::read(p).unwrap())
+            .collect();
+        last_level
+            .iter()
+            .for_each(|p| std::fs::remove_file(p).unwrap());
+        let out = crush(&["frames".as_ref(), run_dir.as_os_str()]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for (path, bytes) in last_level.iter().zip(&written) {
+            assert_eq!(&std::fs::read(path).unwrap(), bytes, "{}", path.display());
+        }
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

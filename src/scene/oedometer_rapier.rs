@@ -313,23 +313,8 @@ impl OedometerRapierRun {
         let passing = percent_passing(&diameters, &q.mass, &self.sieves);
         write_rows(compression, psd, &stage, &self.sieves, &passing)?;
         #[cfg(any(feature = "vtk", feature = "plot"))]
-        if let Some(layer) = g.layer() {
-            if self.setup.output.wants_frame(level, levels, target) {
-                let view = super::frames::FrameView {
-                    particles: q,
-                    #[cfg(feature = "vtk")]
-                    contacts: g.contact_source(),
-                    #[cfg(feature = "vtk")]
-                    walls: g.walls(),
-                    layer,
-                    #[cfg(feature = "plot")]
-                    cell: [
-                        (self.area / std::f64::consts::PI).sqrt(),
-                        state.platen_height,
-                    ],
-                };
-                super::frames::write_frames(&view, dir, target, &self.setup.output)?;
-            }
+        if self.setup.output.wants_frame(level, levels, target) {
+            self.write_frames_at(dir, target)?;
         }
         let mass = q.total_mass();
         self.gradings.push((stage.vertical_stress, passing));
@@ -344,6 +329,48 @@ impl OedometerRapierRun {
         #[cfg(feature = "plot")]
         plots::write_all(dir, summary, &self.sieves, &self.gradings)?;
         Ok(())
+    }
+
+    /// Writes the pictures of the last recorded level into `dir` again, from the state
+    /// the checkpoint holds, as [`OedometerRun::write_frames`](super::OedometerRun::write_frames)
+    /// does: refused inside a level ([`SceneError::NotAtLevel`]) or before the first
+    /// ([`SceneError::NoLevelRecorded`]). Returns the level's target stress (Pa).
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    pub fn write_frames(&self, dir: &Path) -> Result<f64, SceneError> {
+        let levels = self.summary.stages.len();
+        match (self.passes_in_progress(), self.summary.stages.last()) {
+            (None, Some(stage)) => {
+                self.write_frames_at(dir, stage.target_stress)?;
+                Ok(stage.target_stress)
+            }
+            (None, None) => Err(SceneError::NoLevelRecorded),
+            (Some(passes), _) => Err(SceneError::NotAtLevel { levels, passes }),
+        }
+    }
+
+    /// The pictures of the state the run holds, named by the level `target` (Pa); none
+    /// for grains without a crushing layer, whose generations and strengths are not
+    /// kept.
+    #[cfg(any(feature = "vtk", feature = "plot"))]
+    fn write_frames_at(&self, dir: &Path, target: f64) -> Result<(), SceneError> {
+        let g = &self.cell.grains;
+        let Some(layer) = g.layer() else {
+            return Ok(());
+        };
+        let view = super::frames::FrameView {
+            particles: g.particles(),
+            #[cfg(feature = "vtk")]
+            contacts: g.contact_source(),
+            #[cfg(feature = "vtk")]
+            walls: g.walls(),
+            layer,
+            #[cfg(feature = "plot")]
+            cell: [
+                (self.area / std::f64::consts::PI).sqrt(),
+                g.walls()[PLATEN].shape.origin().z,
+            ],
+        };
+        super::frames::write_frames(&view, dir, target, &self.setup.output)
     }
 
     /// The target stress (Pa) of level `level` (from 0).

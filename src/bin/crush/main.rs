@@ -235,17 +235,12 @@ fn run(cli: Cli) -> Result<()> {
         }
         #[cfg(any(feature = "vtk", feature = "plot"))]
         Command::Frames { dir } => {
-            if dir.join(RAPIER_CHECKPOINT_FILE).exists() {
-                anyhow::bail!(
-                    "{} is a rapier-hertz run: `crush frames` redraws `dem` runs from their {}; a rapier-hertz run writes its frames as it loads",
-                    dir.display(),
-                    rapier_crush::scene::CHECKPOINT_FILE
-                );
+            let target = if dir.join(RAPIER_CHECKPOINT_FILE).exists() {
+                OedometerRapierRun::resume(&dir)?.write_frames(&dir)
+            } else {
+                OedometerRun::resume(&dir)?.write_frames(&dir)
             }
-            let run = OedometerRun::resume(&dir)?;
-            let target = run
-                .write_frames(&dir)
-                .with_context(|| format!("drawing {}", dir.display()))?;
+            .with_context(|| format!("drawing {}", dir.display()))?;
             println!(
                 "pictures of the {} MPa level in {}",
                 compare::mpa(target),
