@@ -5,6 +5,7 @@
 //! the side view of the paper's Fig. 7 (see [`crate::io::CellPicture`]).
 
 use super::error::SceneError;
+use super::oedometer::OedometerSummary;
 use crate::breakage::CrushingLayer;
 #[cfg(feature = "vtk")]
 use crate::contacts::ContactSource;
@@ -42,6 +43,22 @@ impl FrameView<'_> {
             .iter()
             .map(|&id| layer.generation_of(id).unwrap_or(0))
             .collect()
+    }
+}
+
+/// The target stress (Pa) of the last level recorded in `summary`, whose state a run
+/// holds when no level is in progress (`passes_in_progress` is `None`): what
+/// `write_frames` of either oedometer draws again. Refused inside a level
+/// ([`SceneError::NotAtLevel`]) and before the first ([`SceneError::NoLevelRecorded`]).
+pub(crate) fn last_recorded_target(
+    summary: &OedometerSummary,
+    passes_in_progress: Option<u32>,
+) -> Result<f64, SceneError> {
+    let levels = summary.stages.len();
+    match (passes_in_progress, summary.stages.last()) {
+        (None, Some(stage)) => Ok(stage.target_stress),
+        (None, None) => Err(SceneError::NoLevelRecorded),
+        (Some(passes), _) => Err(SceneError::NotAtLevel { levels, passes }),
     }
 }
 

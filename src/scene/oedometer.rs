@@ -3,6 +3,8 @@
 //! stress is held, then (σ, e), the grading and the contact statistics are recorded.
 
 use super::error::SceneError;
+#[cfg(any(feature = "vtk", feature = "plot"))]
+use super::frames::last_recorded_target;
 use super::level::{
     hold_level, stop_asked, LevelCell, LevelControl, LevelOutcome, LevelProgress, PASSES_PER_REPORT,
 };
@@ -393,15 +395,9 @@ impl OedometerRun {
     /// is a prepared run that has loaded nothing yet ([`SceneError::NoLevelRecorded`]).
     #[cfg(any(feature = "vtk", feature = "plot"))]
     pub fn write_frames(&self, dir: &Path) -> Result<f64, SceneError> {
-        let levels = self.summary.stages.len();
-        match (self.passes_in_progress(), self.summary.stages.last()) {
-            (None, Some(stage)) => {
-                self.write_frames_at(dir, stage.target_stress)?;
-                Ok(stage.target_stress)
-            }
-            (None, None) => Err(SceneError::NoLevelRecorded),
-            (Some(passes), _) => Err(SceneError::NotAtLevel { levels, passes }),
-        }
+        let target = last_recorded_target(&self.summary, self.passes_in_progress())?;
+        self.write_frames_at(dir, target)?;
+        Ok(target)
     }
 
     /// The pictures of the state the run holds, named by the level `target` (Pa).
@@ -438,13 +434,7 @@ impl OedometerRun {
         let (mut compression, mut psd) =
             rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
         let loading = self.setup.loading;
-        let all = targets(loading.increment, loading.max_stress, loading.unload);
-        let first = self.summary.stages.len();
-        let last = if self.summary.halted {
-            first
-        } else {
-            max_levels.map_or(all.len(), |n| (first + n).min(all.len()))
-        };
+        let (all, first, last) = levels_to_load(&loading, &self.summary, max_levels);
         let clock = Instant::now();
         let wall_before = self.summary.wall_time[1];
         let wall_now = || wall_before + clock.elapsed().as_secs_f64();
@@ -472,27 +462,27 @@ impl OedometerRun {
                 held,
                 wall,
             );
-            let p = self.dem.particles();
-            let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
-            let passing = percent_passing(&diameters, &p.mass, &self.sieves);
-            write_rows(&mut compression, &mut psd, &stage, &self.sieves, &passing)?;
+            let mut records = Records {
+                summary: &mut self.summary,
+                gradings: &mut self.gradings,
+                sieves: &self.sieves,
+                mass0: self.mass0,
+            };
+            let ending = (level + 1 == all.len(), held.halted);
+            records.push(
+                dir,
+                (&mut compression, &mut psd),
+                stage,
+                self.dem.particles(),
+                ending,
+            )?;
             #[cfg(any(feature = "vtk", feature = "plot"))]
             if self.setup.output.wants_frame(level, all.len(), target) {
                 self.write_frames_at(dir, target)?;
             }
-            self.gradings.push((stage.vertical_stress, passing));
-            self.summary.stages.push(stage);
             if progress {
                 print_progress(&self.summary.stages, all.len() - level - 1);
             }
-            self.summary.mass_error = (self.dem.particles().total_mass() / self.mass0 - 1.0).abs();
-            self.summary.wall_time[1] = wall;
-            self.summary.complete = level + 1 == all.len();
-            self.summary.halted = held.halted;
-            self.summary.compression = self.summary.loading_analysis();
-            crate::io::write_json(&dir.join("summary.json"), &self.summary)?;
-            #[cfg(feature = "plot")]
-            plots::write_all(dir, &self.summary, &self.sieves, &self.gradings)?;
             self.save(dir)?;
             if held.halted {
                 if progress {
@@ -579,6 +569,67 @@ impl OedometerRun {
             passes: self.passes_in_progress().unwrap_or(0),
         }
     }
+}
+
+/// What a run has recorded, borrowed to record one more level: the same for both
+/// oedometer variants.
+pub(super) struct Records<'a> {
+    pub(super) summary: &'a mut OedometerSummary,
+    /// Percent passing at each recorded level, with its vertical stress (Pa).
+    pub(super) gradings: &'a mut Vec<(f64, Vec<f64>)>,
+    /// Sieve sizes of the gradings (m).
+    pub(super) sieves: &'a [f64],
+    /// The sample's initial mass (kg), against which the mass error is measured.
+    pub(super) mass0: f64,
+}
+
+impl Records<'_> {
+    /// Records `stage`, the level just held, of the particles `p`: its rows in the two
+    /// tables, its grading, and the summary (with its mass error, wall time, analysis
+    /// and `ending`: whether the run is complete and whether it halted) and the plots
+    /// rewritten.
+    pub(super) fn push(
+        &mut self,
+        dir: &Path,
+        (compression, psd): (&mut Table, &mut Table),
+        stage: Stage,
+        p: &ParticleStore,
+        (complete, halted): (bool, bool),
+    ) -> Result<(), SceneError> {
+        let diameters: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+        let passing = percent_passing(&diameters, &p.mass, self.sieves);
+        write_rows(compression, psd, &stage, self.sieves, &passing)?;
+        let summary = &mut *self.summary;
+        summary.wall_time[1] = stage.wall_time;
+        self.gradings.push((stage.vertical_stress, passing));
+        summary.stages.push(stage);
+        summary.mass_error = (p.total_mass() / self.mass0 - 1.0).abs();
+        summary.complete = complete;
+        summary.halted = halted;
+        summary.compression = summary.loading_analysis();
+        crate::io::write_json(&dir.join("summary.json"), summary)?;
+        #[cfg(feature = "plot")]
+        plots::write_all(dir, summary, self.sieves, self.gradings)?;
+        Ok(())
+    }
+}
+
+/// The target stresses of `loading` (Pa), and the range of them, from the first not
+/// yet in `summary`, that a call loading at most `max_levels` more (all if `None`)
+/// goes through: none for a run that has halted.
+pub(super) fn levels_to_load(
+    loading: &LoadingSpec,
+    summary: &OedometerSummary,
+    max_levels: Option<usize>,
+) -> (Vec<f64>, usize, usize) {
+    let all = targets(loading.increment, loading.max_stress, loading.unload);
+    let first = summary.stages.len();
+    let last = if summary.halted {
+        first
+    } else {
+        max_levels.map_or(all.len(), |n| (first + n).min(all.len()))
+    };
+    (all, first, last)
 }
 
 /// Raises `loading.max_stress` to `max_stress` (Pa) for a run recorded in `summary`,

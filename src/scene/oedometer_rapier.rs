@@ -8,16 +8,16 @@
 //! asked for inside one, so that [`OedometerRapierRun::resume`] continues bit for bit.
 
 use super::error::SceneError;
+#[cfg(any(feature = "vtk", feature = "plot"))]
+use super::frames::last_recorded_target;
 use super::level::stop_asked;
-#[cfg(feature = "plot")]
-use super::oedometer::plots;
 use super::oedometer::{
-    extend_loading, past_size_ratio, print_halt, print_progress, rewrite_tables, sieves_for,
-    stage_of, targets, write_rows, CellState, Held, OedometerSummary, SEATING_FRACTION,
+    extend_loading, levels_to_load, past_size_ratio, print_halt, print_progress, rewrite_tables,
+    sieves_for, stage_of, targets, CellState, Held, OedometerSummary, Records, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
-use crate::analysis::{percent_passing, voids_ratio, CompressionAnalysis};
+use crate::analysis::{voids_ratio, CompressionAnalysis};
 use crate::contacts::Partner;
 use crate::io::Table;
 use crate::math::Vector;
@@ -242,13 +242,7 @@ impl OedometerRapierRun {
         let (mut compression, mut psd) =
             rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
         let loading = self.setup.loading;
-        let all = targets(loading.increment, loading.max_stress, loading.unload);
-        let first = self.summary.stages.len();
-        let last = if self.summary.halted {
-            first
-        } else {
-            max_levels.map_or(all.len(), |n| (first + n).min(all.len()))
-        };
+        let (all, first, last) = levels_to_load(&loading, &self.summary, max_levels);
         let clock = Instant::now();
         let wall_before = self.summary.wall_time[1];
         for (level, &target) in all.iter().enumerate().take(last).skip(first) {
@@ -288,7 +282,7 @@ impl OedometerRapierRun {
     fn record(
         &mut self,
         dir: &Path,
-        (compression, psd): (&mut Table, &mut Table),
+        tables: (&mut Table, &mut Table),
         level: usize,
         levels: usize,
         held: Held,
@@ -308,26 +302,18 @@ impl OedometerRapierRun {
             gravity: self.gravity,
         };
         let stage = stage_of(&state, (self.area, self.solid), target, held, wall);
-        let q = g.particles();
-        let diameters: Vec<f64> = q.radius.iter().map(|r| 2.0 * r).collect();
-        let passing = percent_passing(&diameters, &q.mass, &self.sieves);
-        write_rows(compression, psd, &stage, &self.sieves, &passing)?;
+        let mut records = Records {
+            summary: &mut self.summary,
+            gradings: &mut self.gradings,
+            sieves: &self.sieves,
+            mass0: self.mass0,
+        };
+        let ending = (level + 1 == levels, held.halted);
+        records.push(dir, tables, stage, g.particles(), ending)?;
         #[cfg(any(feature = "vtk", feature = "plot"))]
         if self.setup.output.wants_frame(level, levels, target) {
             self.write_frames_at(dir, target)?;
         }
-        let mass = q.total_mass();
-        self.gradings.push((stage.vertical_stress, passing));
-        self.summary.stages.push(stage);
-        let summary = &mut self.summary;
-        summary.mass_error = (mass / self.mass0 - 1.0).abs();
-        summary.wall_time[1] = wall;
-        summary.complete = level + 1 == levels;
-        summary.halted = held.halted;
-        summary.compression = summary.loading_analysis();
-        crate::io::write_json(&dir.join("summary.json"), summary)?;
-        #[cfg(feature = "plot")]
-        plots::write_all(dir, summary, &self.sieves, &self.gradings)?;
         Ok(())
     }
 
@@ -337,15 +323,9 @@ impl OedometerRapierRun {
     /// ([`SceneError::NoLevelRecorded`]). Returns the level's target stress (Pa).
     #[cfg(any(feature = "vtk", feature = "plot"))]
     pub fn write_frames(&self, dir: &Path) -> Result<f64, SceneError> {
-        let levels = self.summary.stages.len();
-        match (self.passes_in_progress(), self.summary.stages.last()) {
-            (None, Some(stage)) => {
-                self.write_frames_at(dir, stage.target_stress)?;
-                Ok(stage.target_stress)
-            }
-            (None, None) => Err(SceneError::NoLevelRecorded),
-            (Some(passes), _) => Err(SceneError::NotAtLevel { levels, passes }),
-        }
+        let target = last_recorded_target(&self.summary, self.passes_in_progress())?;
+        self.write_frames_at(dir, target)?;
+        Ok(target)
     }
 
     /// The pictures of the state the run holds, named by the level `target` (Pa); none
