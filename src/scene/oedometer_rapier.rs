@@ -13,7 +13,7 @@ use super::frames::last_recorded_target;
 use super::level::stop_asked;
 use super::oedometer::{
     extend_loading, levels_to_load, past_size_ratio, print_halt, print_progress, rewrite_tables,
-    sieves_for, stage_of, targets, CellState, Held, OedometerSummary, Records, SEATING_FRACTION,
+    sieves_for, stage_of, CellState, Held, OedometerSummary, Records, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
@@ -256,14 +256,7 @@ impl OedometerRapierRun {
                 });
             };
             let wall = wall_before + clock.elapsed().as_secs_f64();
-            self.record(
-                dir,
-                (&mut compression, &mut psd),
-                level,
-                all.len(),
-                held,
-                wall,
-            )?;
+            self.record(dir, (&mut compression, &mut psd), level, &all, held, wall)?;
             if progress {
                 print_progress(&self.summary.stages, all.len() - level - 1);
             }
@@ -278,17 +271,18 @@ impl OedometerRapierRun {
         Ok(&self.summary)
     }
 
-    /// Records the level just held at `target`: its rows, frames, summary and plots.
+    /// Records the level `level` of the programme `all` (target stresses, Pa), just
+    /// held: its rows, frames, summary and plots.
     fn record(
         &mut self,
         dir: &Path,
         tables: (&mut Table, &mut Table),
         level: usize,
-        levels: usize,
+        all: &[f64],
         held: Held,
         wall: f64,
     ) -> Result<(), SceneError> {
-        let target = self.target_of(level);
+        let (target, levels) = (all[level], all.len());
         let g = &self.cell.grains;
         let state = CellState {
             particles: g.particles(),
@@ -351,12 +345,6 @@ impl OedometerRapierRun {
             ],
         };
         super::frames::write_frames(&view, dir, target, &self.setup.output)
-    }
-
-    /// The target stress (Pa) of level `level` (from 0).
-    fn target_of(&self, level: usize) -> f64 {
-        let loading = self.setup.loading;
-        targets(loading.increment, loading.max_stress, loading.unload)[level]
     }
 
     /// The `dem` oedometer's level protocol on the rapier cell: servo to `target`, and

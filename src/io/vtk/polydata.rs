@@ -107,21 +107,21 @@ impl Encoder {
     /// Cells as the format's connectivity list: each cell's size, then its indices,
     /// all of which the format reads as 32-bit integers.
     fn cells(&mut self, cells: &[Vec<usize>]) -> std::io::Result<()> {
-        let flat = cells
-            .iter()
-            .flat_map(|c| std::iter::once(c.len()).chain(c.iter().copied()));
-        let mut ints = Vec::new();
-        for k in flat {
-            ints.push(i32::try_from(k).map_err(|_| {
-                std::io::Error::new(
-                    std::io::ErrorKind::InvalidInput,
-                    format!("index {k} does not fit legacy VTK's 32-bit integers"),
-                )
-            })?);
+        let flat = || {
+            cells
+                .iter()
+                .flat_map(|c| std::iter::once(c.len()).chain(c.iter().copied()))
+        };
+        if let Some(k) = flat().find(|&k| i32::try_from(k).is_err()) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("index {k} does not fit legacy VTK's 32-bit integers"),
+            ));
         }
         match self.encoding {
             VtkEncoding::Binary => {
-                ints.iter().for_each(|k| self.bytes.extend(k.to_be_bytes()));
+                // Every value fits, checked above.
+                flat().for_each(|k| self.bytes.extend((k as i32).to_be_bytes()));
                 self.bytes.push(b'\n');
             }
             VtkEncoding::Ascii => {
