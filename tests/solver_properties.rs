@@ -511,14 +511,13 @@ fn a_skin_cap_on_crowds_leaves_scattered_fines_alone() {
     );
 }
 
-/// A fine caught in a grain's wall contact can lie wholly inside the wall, and is then
-/// buried, not escaped: a 1 mm-radius grain pressed 10 µm into the floor (the overlap a
-/// 60 N wall contact at 30 MPa gives) with a 0.5 µm fragment 2 µm below the floor's
-/// surface, under the grain. A fine as deep that touches nothing inside, the grain
-/// having moved off, is counted too while it is not moving further in; moving further
-/// in, it has left the cell, and the error names it.
+/// A fine caught in a grain's wall contact can lie wholly inside the wall: a 1 mm-radius
+/// grain pressed 10 µm into the floor (the overlap a 60 N wall contact at 30 MPa gives)
+/// with a 0.5 µm fragment 2 µm below the floor's surface, under the grain. It is
+/// counted as buried whichever way it moves, and so is one as deep that touches nothing
+/// inside; one whose centre only is past the surface is not.
 #[test]
-fn a_fine_inside_a_wall_is_buried_unless_it_moves_further_in_alone() {
+fn a_fine_wholly_inside_a_wall_is_counted_as_buried() {
     let (r, fine) = (1e-3, 0.5e-6);
     let mut dem = DemSolver::new(vec![quartz()], DemConfig::default());
     dem.add_wall(Wall::new(WallShape::Plane {
@@ -527,35 +526,23 @@ fn a_fine_inside_a_wall_is_buried_unless_it_moves_further_in_alone() {
     }));
     dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, r - 10e-6), r, 0));
     dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, -2e-6), fine, 0));
-    assert!(dem.walls()[0]
-        .shape
-        .has_escaped(&dem.particles().position[1], fine));
-    assert_eq!(dem.check_contained(), Ok(1));
+    assert_eq!(dem.buried_in_walls(), 1);
     dem.set_velocity(1, Vector::new(0.0, 0.0, -0.5));
-    assert_eq!(
-        dem.check_contained(),
-        Ok(1),
-        "held by the grain while moving in"
-    );
-    dem.set_velocity(1, Vector::zeros());
-
+    assert_eq!(dem.buried_in_walls(), 1, "moving further in");
     let lone = dem.add_particle(Sphere::at_rest(Vector::new(5e-3, 0.0, -2e-6), fine, 0));
-    assert_eq!(dem.check_contained(), Ok(2), "at rest in the wall");
-    dem.set_velocity(lone, Vector::new(0.0, 0.0, 0.5));
-    assert_eq!(dem.check_contained(), Ok(2), "on its way back in");
-    dem.set_velocity(lone, Vector::new(0.0, 0.0, -0.5));
-    let message = dem.check_contained().unwrap_err();
-    assert!(
-        message.starts_with(
-            "particle 2 (id 2, r = 5.000e-7 m) has left the cell through wall 0 (a plane)"
-        ) && message.ends_with("moves further out at 5.000e-1 m/s"),
-        "{message}"
+    assert_eq!(dem.buried_in_walls(), 2, "alone in the wall");
+    dem.add_particle(Sphere::at_rest(Vector::new(-5e-3, 0.0, -0.4e-6), fine, 0));
+    assert_eq!(
+        dem.buried_in_walls(),
+        2,
+        "a centre past the surface is a contact"
     );
+    dem.set_velocity(lone, Vector::new(0.0, 0.0, -3.7));
+    assert_eq!(dem.buried_in_walls(), 2);
 }
 
 /// A fine left alone deep inside the solid floor is pushed back out by its wall contact
-/// within a few steps, and no containment check on the way calls it escaped: the state
-/// that `check_contained` counts with the buried is a transient, not a lost particle.
+/// within a few steps: the buried state is a transient, not a lost particle.
 #[test]
 fn a_lone_fine_deep_in_the_floor_is_pushed_back_into_the_cell() {
     let fine = 0.5e-6;
@@ -565,21 +552,95 @@ fn a_lone_fine_deep_in_the_floor_is_pushed_back_into_the_cell() {
         normal: Vector::z(),
     }));
     dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, -2e-6), fine, 0));
-    let beyond = |dem: &DemSolver| {
-        dem.walls()[0]
-            .shape
-            .has_escaped(&dem.particles().position[0], fine)
-    };
     let mut steps = 0;
-    while beyond(&dem) {
-        assert_eq!(dem.check_contained(), Ok(1), "step {steps}");
+    while dem.buried_in_walls() > 0 {
         dem.step();
         steps += 1;
         assert!(steps < 100, "still wholly in the floor after {steps} steps");
     }
-    assert_eq!(dem.check_contained(), Ok(0));
     assert!(
         dem.particles().velocity[0].z > 0.0,
         "moving back into the cell"
     );
+}
+
+/// The fine that stopped session 46's surface-law run at 19 MPa, wholly in the floor
+/// and moving further in: r = 0.62 µm at 3.7 m/s. The floor turns it and it comes back
+/// into the cell, having gone as deep as energy allows: with no damping,
+/// ½ m v² + U(δ₀) = U(δ_max), U = (2/5) F δ for Hertz, read from the floor's force at
+/// the start. With the inertia of `fig16_surface_scaled.json`'s density scaling and a
+/// step 100 times shorter than its own the bounce is resolved and the bound is met to
+/// 0.1 %. With the density-scaled step of
+/// `fig16_surface_scaled.json` (4.2e-7 s, 1.6 µm a step) the fine's wall contact sits
+/// at the guard's edge, ω dt ≈ 1, and leapfrog turns it in 3 steps: it goes 8 % past
+/// the bound and leaves with 15 % more energy than it had (measured), a coarse bounce
+/// but a bounded one, which is all the record of a buried fine needs.
+#[test]
+fn a_fine_driven_into_the_floor_is_turned_back_as_deep_as_energy_allows() {
+    let scaled = DemConfig::default().with_density_scaling(4.2e-7);
+    let resolved = drive_fine_into_floor(scaled.with_time_step(TimeStep::Fixed(4.2e-9)));
+    let scaled = drive_fine_into_floor(scaled.with_time_step(TimeStep::Safety(0.2)));
+    eprintln!("resolved {resolved:?}\nscaled {scaled:?}");
+    assert_eq!(resolved.mass, scaled.mass, "the same scaled inertia");
+    assert!(resolved.steps > 100, "{resolved:?}");
+    assert!(
+        (resolved.deepest / resolved.bound - 1.0).abs() < 1e-3,
+        "{resolved:?}"
+    );
+    assert!(scaled.steps < 10, "{scaled:?}");
+    assert!(scaled.deepest < 1.2 * scaled.bound, "{scaled:?}");
+}
+
+/// How a lone fine driven into the floor came back out.
+#[derive(Debug)]
+struct Bounce {
+    /// Steps until it was no longer wholly inside.
+    steps: u64,
+    /// Its deepest overlap with the floor (m).
+    deepest: f64,
+    /// The deepest overlap energy allows (m).
+    bound: f64,
+    /// Its inertial mass at the start (kg).
+    mass: f64,
+}
+
+fn drive_fine_into_floor(config: DemConfig) -> Bounce {
+    let (fine, depth, speed) = (0.62e-6, 0.5e-6, 3.7);
+    let mut dem = DemSolver::new(vec![quartz()], config);
+    dem.add_wall(Wall::new(WallShape::Plane {
+        point: Vector::zeros(),
+        normal: Vector::z(),
+    }));
+    dem.add_particle(Sphere::at_rest(
+        Vector::new(0.0, 0.0, -fine - depth),
+        fine,
+        0,
+    ));
+    dem.set_velocity(0, Vector::new(0.0, 0.0, -speed));
+    dem.prepare();
+    let overlap = |dem: &DemSolver| fine - dem.particles().position[0].z;
+    let (delta0, force0) = (overlap(&dem), dem.walls()[0].force.norm());
+    let (m, v) = (
+        dem.particles().inertial_mass(0),
+        dem.particles().velocity[0].z,
+    );
+    let stored = 0.4 * force0 * delta0;
+    let bound = delta0 * (1.0 + 0.5 * m * v * v / stored).powf(0.4);
+    let mut deepest = delta0;
+    while dem.buried_in_walls() > 0 {
+        dem.step();
+        dem.check_finite().unwrap();
+        deepest = deepest.max(overlap(&dem));
+        assert!(dem.steps() < 100_000, "still wholly in the floor");
+    }
+    assert!(
+        dem.particles().velocity[0].z > 0.0,
+        "moving back into the cell"
+    );
+    Bounce {
+        steps: dem.steps(),
+        deepest,
+        bound,
+        mass: m,
+    }
 }

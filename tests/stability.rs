@@ -285,7 +285,7 @@ fn an_elastic_oedometer_holds_at_100_mpa_and_beyond() {
             }
         }
         dem.check_finite().unwrap();
-        dem.check_contained().unwrap();
+        assert_eq!(dem.buried_in_walls(), 0, "no grain inside a wall");
         let e = rapier_crush::analysis::voids_ratio(area, dem.walls()[2].shape.origin().z, solid);
         eprintln!(
             "σ = {:.0} MPa: e = {e:.4}, held {held}, dt {:.3e} s, limit {:.3e} s, deepest wall overlap δ/r {:.3}, {} step reductions",

@@ -127,7 +127,6 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         }
     }
     dem.check_finite().map_err(SceneError::Unstable)?;
-    dem.check_contained().map_err(SceneError::Unstable)?;
     close_open_episodes(&mut episodes, &open, dem.time());
     let p = dem.particles();
     Ok(ImpactSummary {

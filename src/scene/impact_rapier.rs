@@ -173,7 +173,8 @@ fn check_contained(grains: &CrushableGrains, setup: &ImpactSetup) -> Result<(), 
     for (w, wall) in setup.walls.iter().enumerate() {
         let mut shape = wall.shape;
         shape.translate(&(wall.velocity * grains.time()));
-        if let Some(i) = (0..p.len()).find(|&i| shape.has_escaped(&p.position[i], p.radius[i])) {
+        if let Some(i) = (0..p.len()).find(|&i| shape.is_wholly_beyond(&p.position[i], p.radius[i]))
+        {
             return Err(SceneError::Unstable(format!(
                 "particle {i} has left through wall {w} at t = {:.6e} s",
                 grains.time()

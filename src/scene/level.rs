@@ -149,8 +149,7 @@ pub(super) fn hold_level(
         dem.enforce_stability().map_err(SceneError::Unstable)?;
         if dem.steps() % CHECK_INTERVAL == 0 {
             dem.check_finite().map_err(SceneError::Unstable)?;
-            let buried = dem.check_contained().map_err(SceneError::Unstable)?;
-            level.buried_in_walls = level.buried_in_walls.max(buried);
+            level.buried_in_walls = level.buried_in_walls.max(dem.buried_in_walls());
         }
         // The budget (or a stop) is checked after a due pass has run, never instead of
         // it, so that a level loaded in several calls follows the uninterrupted one.

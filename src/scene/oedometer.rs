@@ -71,10 +71,11 @@ pub struct Stage {
     /// (see [`DemSolver::inertia_raises`]).
     #[serde(default)]
     pub inertia_raises: u64,
-    /// The most particles found buried in a wall at one containment check of the level:
-    /// fines wholly beyond a wall's surface, held there inside a larger neighbour's wall
-    /// contact or, that neighbour gone, on their way back out (see
-    /// [`DemSolver::check_contained`]; `dem` only, 0 for rapier).
+    /// The most particles found buried in a wall at one check of the level (every 2,000
+    /// steps): fines wholly beyond a wall's surface, held there inside a larger
+    /// neighbour's wall contact or driven in faster than their contact could turn them,
+    /// and in both cases pushed back out by it (see [`DemSolver::buried_in_walls`];
+    /// `dem` only, 0 for rapier).
     #[serde(default)]
     pub buried_in_walls: usize,
     /// The ratio d_max/d_min of the largest to the smallest particle at the end of the

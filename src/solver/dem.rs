@@ -401,54 +401,36 @@ impl DemSolver {
         self.particles.check_finite(self.time)
     }
 
-    /// Checks that every particle is in its container and returns how many are buried
-    /// in a wall, or the first that has left it, as a readable message.
+    /// How many spheres lie wholly beyond a wall's surface
+    /// ([`WallShape::is_wholly_beyond`]): *buried* in it.
     ///
-    /// A sphere wholly beyond a wall's surface ([`WallShape::has_escaped`]) is *buried*
-    /// if it still overlaps a particle that is not wholly beyond that wall. That is what
-    /// soft contacts do with fines: a 2 mm grain pressed on the cylinder at 30 MPa
-    /// overlaps it by about 10 µm, so a sub-micron fragment caught in that contact sits
-    /// inside both, held by its own contacts with the grain and the solid wall. When the
-    /// grain moves off, the fine touches nothing inside but is still in its deep contact
-    /// with the solid wall, which pushes it back out within a few steps: it is counted
-    /// with the buried as long as it is not moving further into the wall. A sphere wholly
-    /// beyond a wall that touches nothing inside and moves further out (relative to the
-    /// wall), or lies out of the wall's reach, has escaped: no contact holds it, and the
-    /// wall's own force has not turned it. The test for a neighbour is a pass over all
-    /// particles, made only for the rare sphere wholly beyond a wall that is moving
-    /// further out, so that it does not depend on the pair lists being current.
+    /// Every wall is solid on its far side and its contact force grows without bound
+    /// with the overlap (Hertz, F ∝ δ^3/2, δ > r here), and a disk is only wholly beyond
+    /// inside its rim, where its face still reaches: no wall can be passed through, so a
+    /// buried sphere is a deep contact, never a lost particle. A stable step turns it:
+    /// its kinetic energy is finite, and the guard keeps its wall contact inside the
+    /// stability limit (raising the inertia, which only dissipates). Soft contacts bury
+    /// fines in two ways. A 2 mm grain pressed on the cylinder at 30 MPa overlaps it by
+    /// about 10 µm, so a sub-micron fragment caught in that contact sits inside both,
+    /// held there by the grain; and a fine kicked towards a wall in a cascade can move
+    /// more than its own diameter in a step (a 0.62 µm fragment at 3.7 m/s in the 19 MPa
+    /// level of `fig16_surface_scaled.json`, 1.6 µm per 4.2e-7 s step) and is wholly in
+    /// the wall before its contact has turned it. Either way the wall pushes it back
+    /// out, so this is a count for the record (with
+    /// [`Self::deepest_wall_overlap`]), not a check that stops a run; a state that the
+    /// step could not hold shows up in [`Self::check_finite`].
     ///
-    /// [`WallShape::has_escaped`]: crate::WallShape::has_escaped
-    pub fn check_contained(&self) -> Result<usize, String> {
+    /// [`WallShape::is_wholly_beyond`]: crate::WallShape::is_wholly_beyond
+    pub fn buried_in_walls(&self) -> usize {
         let p = &self.particles;
-        let mut buried = 0;
-        for (w, wall) in self.walls.iter().enumerate() {
-            let beyond = |i: usize| wall.shape.has_escaped(&p.position[i], p.radius[i]);
-            for i in (0..p.len()).filter(|&i| beyond(i)) {
-                let held = || {
-                    (0..p.len()).any(|j| {
-                        j != i
-                            && !beyond(j)
-                            && (p.position[i] - p.position[j]).norm() < p.radius[i] + p.radius[j]
-                    })
-                };
-                let outward = outward_speed(wall, &p.position[i], p.radius[i], &p.velocity[i]);
-                // The scan for a neighbour is O(N); a sphere the wall is pushing back
-                // needs none.
-                if outward.is_none_or(|v| v > 0.0) && !held() {
-                    let how = match outward {
-                        Some(v) => format!("moves further out at {v:.3e} m/s"),
-                        None => "is out of the wall's reach".to_string(),
-                    };
-                    return Err(format!(
-                        "particle {} (id {}, r = {:.3e} m) has left the cell through wall {w} (a {}) at t = {:.6e} s: it lies wholly beyond the wall, touches no particle inside and {how}",
-                        i, p.id[i], p.radius[i], wall.shape.kind(), self.time
-                    ));
-                }
-                buried += 1;
-            }
-        }
-        Ok(buried)
+        self.walls
+            .iter()
+            .map(|wall| {
+                (0..p.len())
+                    .filter(|&i| wall.shape.is_wholly_beyond(&p.position[i], p.radius[i]))
+                    .count()
+            })
+            .sum()
     }
 
     /// The stability limit of the contacts of the last force evaluation (s): 2/ω_max,
@@ -1343,17 +1325,6 @@ impl PairContext<'_> {
         }
         ((self.time - self.p.birth[i]) / self.release).clamp(0.0, 1.0)
     }
-}
-
-/// The speed (m/s) at which a sphere at `x` of radius `r` moving at `v` goes further into
-/// `wall`, relative to the wall's own motion: positive when it moves away from the cell
-/// along the wall's outward normal there. `None` where the wall does not reach it, so
-/// that nothing would push it back.
-fn outward_speed(wall: &Wall, x: &Vector, r: f64, v: &Vector) -> Option<f64> {
-    wall.shape
-        .touch(x, r)
-        .filter(|t| t.overlap > 0.0)
-        .map(|t| (v - wall.velocity).dot(&t.normal))
 }
 
 /// Evaluates one particle–wall candidate.

@@ -132,14 +132,11 @@ impl WallShape {
 
     /// Whether a sphere of centre `x` and radius `r` (m) lies entirely beyond the wall's
     /// surface, on the side where particles never are: behind a plane, behind the face
-    /// of a platen, outside a cylinder. Every wall is solid on that side and pushes a
-    /// centre that is merely past its surface back (a deep contact, as a tiny fragment
-    /// squeezed against the wall by a large grain makes). A sphere wholly inside the wall
-    /// has either left its container or been buried there by a larger neighbour's wall
-    /// contact (and is pushed back out once the neighbour lets go);
-    /// [`DemSolver::check_contained`](crate::DemSolver::check_contained) tells the two
-    /// apart.
-    pub fn has_escaped(&self, x: &Vector, r: f64) -> bool {
+    /// of a platen inside its rim, outside a cylinder. Every wall is solid on that side
+    /// and [`Self::touch`] reaches there, with an overlap above r, so such a sphere is
+    /// buried in a deep contact that pushes it back out, not lost
+    /// ([`DemSolver::buried_in_walls`](crate::DemSolver::buried_in_walls)).
+    pub fn is_wholly_beyond(&self, x: &Vector, r: f64) -> bool {
         match *self {
             WallShape::Plane { point, normal } => (x - point).dot(&normal) < -r,
             WallShape::Disk {
@@ -237,16 +234,19 @@ mod tests {
         let t = w.touch(&x, 0.2).unwrap();
         assert!((t.overlap - 0.25).abs() < 1e-15);
         assert_eq!(t.normal, -Vector::z());
-        assert!(!w.has_escaped(&x, 0.2), "a deep contact, not an escape");
-        assert!(w.has_escaped(&Vector::new(0.3, 0.0, -0.21), 0.2));
         assert!(
-            !w.has_escaped(&Vector::new(1.3, 0.0, -0.5), 0.2),
+            !w.is_wholly_beyond(&x, 0.2),
+            "only its centre is behind the face"
+        );
+        assert!(w.is_wholly_beyond(&Vector::new(0.3, 0.0, -0.21), 0.2));
+        assert!(
+            !w.is_wholly_beyond(&Vector::new(1.3, 0.0, -0.5), 0.2),
             "beside the platen"
         );
     }
 
     #[test]
-    fn a_sphere_escapes_a_cylinder_only_when_wholly_outside() {
+    fn a_sphere_is_beyond_a_cylinder_only_when_wholly_outside() {
         let w = WallShape::Cylinder {
             axis_point: Vector::zeros(),
             axis: Vector::z(),
@@ -256,7 +256,7 @@ mod tests {
         let overlap = |x: f64| w.touch(&Vector::new(x, 0.0, 3.0), r).unwrap().overlap;
         // Centre 0.05 past the surface: overlap 1.5 r, still pushed back inwards.
         assert!((overlap(1.05) - 0.15).abs() < 1e-12);
-        assert!(!w.has_escaped(&Vector::new(1.05, 0.0, 3.0), r));
-        assert!(w.has_escaped(&Vector::new(0.0, -1.11, 3.0), r));
+        assert!(!w.is_wholly_beyond(&Vector::new(1.05, 0.0, 3.0), r));
+        assert!(w.is_wholly_beyond(&Vector::new(0.0, -1.11, 3.0), r));
     }
 }

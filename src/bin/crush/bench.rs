@@ -557,7 +557,6 @@ fn spike_table(loaded: &DemSolver) -> Result<()> {
                 });
             }
             dem.check_finite().map_err(anyhow::Error::msg)?;
-            dem.check_contained().map_err(anyhow::Error::msg)?;
             println!(
                 "{:<10} {:>10.1e} {:>6} {:>12.3} {:>12.3} {:>14.3e} {:>14.4} {:>10.2}",
                 mechanism.map_or("none".to_string(), |m| m.count().to_string()),
