@@ -404,21 +404,21 @@ impl DemSolver {
     /// How many spheres lie wholly beyond a wall's surface
     /// ([`WallShape::is_wholly_beyond`]): *buried* in it.
     ///
-    /// Every wall is solid on its far side and its contact force grows without bound
-    /// with the overlap (Hertz, F ∝ δ^3/2, δ > r here), and a disk is only wholly beyond
-    /// inside its rim, where its face still reaches: no wall can be passed through, so a
-    /// buried sphere is a deep contact, never a lost particle. A stable step turns it:
-    /// its kinetic energy is finite, and the guard keeps its wall contact inside the
-    /// stability limit (raising the inertia, which only dissipates). Soft contacts bury
+    /// Every wall is solid on its far side and its contact force grows without bound with
+    /// the overlap (Hertz, F ∝ δ^3/2, δ > r here), and a disk is only wholly beyond inside
+    /// its rim, where its face still reaches: no wall can be passed through, so a buried
+    /// sphere is a deep contact, never a lost particle. A stable step turns it: the guard
+    /// keeps its wall contact inside the stability limit, so its energy stays bounded,
+    /// though at the guard's edge (ω dt ≈ 1) a bounce resolved in three steps can return
+    /// 15 % more energy than it brought (`tests/solver_properties.rs`). Soft contacts bury
     /// fines in two ways. A 2 mm grain pressed on the cylinder at 30 MPa overlaps it by
-    /// about 10 µm, so a sub-micron fragment caught in that contact sits inside both,
-    /// held there by the grain; and a fine kicked towards a wall in a cascade can move
-    /// more than its own diameter in a step (a 0.62 µm fragment at 3.7 m/s in the 19 MPa
-    /// level of `fig16_surface_scaled.json`, 1.6 µm per 4.2e-7 s step) and is wholly in
-    /// the wall before its contact has turned it. Either way the wall pushes it back
-    /// out, so this is a count for the record (with
-    /// [`Self::deepest_wall_overlap`]), not a check that stops a run; a state that the
-    /// step could not hold shows up in [`Self::check_finite`].
+    /// about 10 µm, so a sub-micron fragment caught in that contact sits inside both, held
+    /// there by the grain; and a fine kicked towards a wall in a cascade can move more than
+    /// its own diameter in a step (a 0.62 µm fragment at 3.7 m/s in the 19 MPa level of
+    /// `fig16_surface_scaled.json`, 1.6 µm per 4.2e-7 s step) and is wholly in the wall
+    /// before its contact has turned it. Either way the wall pushes it back out, so this is
+    /// a count for the record (with [`Self::deepest_wall_overlap`]), not a check that stops
+    /// a run; a state that the step could not hold shows up in [`Self::check_finite`].
     ///
     /// [`WallShape::is_wholly_beyond`]: crate::WallShape::is_wholly_beyond
     pub fn buried_in_walls(&self) -> usize {
