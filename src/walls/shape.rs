@@ -112,15 +112,6 @@ impl WallShape {
         }
     }
 
-    /// The shape's name, for messages: `"plane"`, `"disk"` or `"cylinder"`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            WallShape::Plane { .. } => "plane",
-            WallShape::Disk { .. } => "disk",
-            WallShape::Cylinder { .. } => "cylinder",
-        }
-    }
-
     /// Moves the wall rigidly by `dx` (m).
     pub fn translate(&mut self, dx: &Vector) {
         match self {
