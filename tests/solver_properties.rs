@@ -591,6 +591,22 @@ fn a_fine_driven_into_the_floor_is_turned_back_as_deep_as_energy_allows() {
     assert!(scaled.deepest < 1.2 * scaled.bound, "{scaled:?}");
 }
 
+/// The same fine at the same coarse step with the local damping of the scenario files
+/// (α = 0.7): the leapfrog's gain at the guard's edge is outweighed, and the bounce
+/// gives back less energy than the fine brought, so the coarse step cannot pump energy
+/// into fines that bounce off walls in those runs.
+#[test]
+fn at_the_guards_edge_the_files_local_damping_outweighs_the_leapfrog_gain() {
+    let config = DemConfig::default()
+        .with_density_scaling(4.2e-7)
+        .with_time_step(TimeStep::Safety(0.2));
+    let undamped = drive_fine_into_floor(config);
+    let damped = drive_fine_into_floor(config.with_damping(Damping::Local { alpha: 0.7 }));
+    eprintln!("undamped {undamped:?}\ndamped {damped:?}");
+    assert!(undamped.energy_ratio > 1.0, "{undamped:?}");
+    assert!(damped.energy_ratio < 1.0, "{damped:?}");
+}
+
 /// How a lone fine driven into the floor came back out.
 #[derive(Debug)]
 struct Bounce {
@@ -602,6 +618,8 @@ struct Bounce {
     bound: f64,
     /// Its inertial mass at the start (kg).
     mass: f64,
+    /// Its kinetic and contact energy when it came out, over what it had at the start.
+    energy_ratio: f64,
 }
 
 fn drive_fine_into_floor(config: DemConfig) -> Bounce {
@@ -625,6 +643,7 @@ fn drive_fine_into_floor(config: DemConfig) -> Bounce {
         dem.particles().velocity[0].z,
     );
     let stored = 0.4 * force0 * delta0;
+    let brought = 0.5 * m * v * v + stored;
     let bound = delta0 * (1.0 + 0.5 * m * v * v / stored).powf(0.4);
     let mut deepest = delta0;
     while dem.buried_in_walls() > 0 {
@@ -637,10 +656,13 @@ fn drive_fine_into_floor(config: DemConfig) -> Bounce {
         dem.particles().velocity[0].z > 0.0,
         "moving back into the cell"
     );
+    let left = 0.5 * m * dem.particles().velocity[0].norm_squared()
+        + 0.4 * dem.walls()[0].force.norm() * overlap(&dem);
     Bounce {
         steps: dem.steps(),
         deepest,
         bound,
         mass: m,
+        energy_ratio: left / brought,
     }
 }

@@ -410,7 +410,8 @@ impl DemSolver {
     /// sphere is a deep contact, never a lost particle. A stable step turns it: the guard
     /// keeps its wall contact inside the stability limit, so its energy stays bounded,
     /// though at the guard's edge (ω dt ≈ 1) a bounce resolved in three steps can return
-    /// 15 % more energy than it brought (`tests/solver_properties.rs`). Soft contacts bury
+    /// 15 % more energy than it brought when undamped, and 54 % of it with the scenario
+    /// files' local damping (α = 0.7; `tests/solver_properties.rs`). Soft contacts bury
     /// fines in two ways. A 2 mm grain pressed on the cylinder at 30 MPa overlaps it by
     /// about 10 µm, so a sub-micron fragment caught in that contact sits inside both, held
     /// there by the grain; and a fine kicked towards a wall in a cascade can move more than
