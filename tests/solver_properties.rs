@@ -587,6 +587,10 @@ fn a_fine_driven_into_the_floor_is_turned_back_as_deep_as_energy_allows() {
         (resolved.deepest / resolved.bound - 1.0).abs() < 1e-3,
         "{resolved:?}"
     );
+    assert!(
+        (resolved.energy_ratio - 1.0).abs() < 1e-4,
+        "an undamped resolved bounce keeps its energy: {resolved:?}"
+    );
     assert!(scaled.steps < 10, "{scaled:?}");
     assert!(scaled.deepest < 1.2 * scaled.bound, "{scaled:?}");
 }
@@ -656,7 +660,8 @@ fn drive_fine_into_floor(config: DemConfig) -> Bounce {
         dem.particles().velocity[0].z > 0.0,
         "moving back into the cell"
     );
-    let left = 0.5 * m * dem.particles().velocity[0].norm_squared()
+    // At the inertia it leaves with: a raise during the bounce would trade speed for it.
+    let left = 0.5 * dem.particles().inertial_mass(0) * dem.particles().velocity[0].norm_squared()
         + 0.4 * dem.walls()[0].force.norm() * overlap(&dem);
     Bounce {
         steps: dem.steps(),
