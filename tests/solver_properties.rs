@@ -641,14 +641,13 @@ fn drive_fine_into_floor(config: DemConfig) -> Bounce {
     dem.set_velocity(0, Vector::new(0.0, 0.0, -speed));
     dem.prepare();
     let overlap = |dem: &DemSolver| fine - dem.particles().position[0].z;
-    let (delta0, force0) = (overlap(&dem), dem.walls()[0].force.norm());
-    let (m, v) = (
-        dem.particles().inertial_mass(0),
-        dem.particles().velocity[0].z,
-    );
-    let stored = 0.4 * force0 * delta0;
-    let brought = 0.5 * m * v * v + stored;
-    let bound = delta0 * (1.0 + 0.5 * m * v * v / stored).powf(0.4);
+    // Kinetic energy at the inertia it has (a raise trades speed for inertia) and the
+    // Hertz energy of its wall contact.
+    let energy = |dem: &DemSolver| dem.particles().kinetic_energy() + dem.contact_energy();
+    let (delta0, stored, brought) = (overlap(&dem), dem.contact_energy(), energy(&dem));
+    let mass = dem.particles().inertial_mass(0);
+    // U ∝ δ^{5/2}: the depth at which the contact holds all the energy brought.
+    let bound = delta0 * (brought / stored).powf(0.4);
     let mut deepest = delta0;
     while dem.buried_in_walls() > 0 {
         dem.step();
@@ -660,14 +659,11 @@ fn drive_fine_into_floor(config: DemConfig) -> Bounce {
         dem.particles().velocity[0].z > 0.0,
         "moving back into the cell"
     );
-    // At the inertia it leaves with: a raise during the bounce would trade speed for it.
-    let left = 0.5 * dem.particles().inertial_mass(0) * dem.particles().velocity[0].norm_squared()
-        + 0.4 * dem.walls()[0].force.norm() * overlap(&dem);
     Bounce {
         steps: dem.steps(),
         deepest,
         bound,
-        mass: m,
-        energy_ratio: left / brought,
+        mass,
+        energy_ratio: energy(&dem) / brought,
     }
 }
