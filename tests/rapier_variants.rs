@@ -1296,3 +1296,58 @@ fn crush_resume_continues_a_rapier_hertz_oedometer() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A 1 mm quartz sphere fired at a rigid floor at 20 km/s, a speed no Hertz contact can
+/// hold to a small overlap (it would take about 4 km/s to reach δ = 2r), with the run
+/// ending while the sphere is still on its way in: `dem` and `rapier-hertz` both stop
+/// with an error that names the particle and the wall, instead of a summary of a
+/// contact deeper than the sphere. Stopped before the contact, both return a summary.
+#[test]
+fn an_impact_that_ends_with_a_sphere_beyond_its_wall_is_an_error_in_both_variants() {
+    use rapier_crush::scenario::ImpactSetup;
+    let quartz = Material::new(28e9, 0.25, 2650.0);
+    let (r, v) = (1e-3, 2e4);
+    let z0 = 1.0001 * r;
+    let setup = |duration| ImpactSetup {
+        materials: vec![quartz],
+        spheres: vec![Sphere {
+            velocity: Vector::new(0.0, 0.0, -v),
+            ..Sphere::at_rest(Vector::new(0.0, 0.0, z0), r, 0)
+        }],
+        walls: vec![Wall::new(WallShape::Plane {
+            point: Vector::zeros(),
+            normal: Vector::z(),
+        })
+        .with_material(WallMaterial::Rigid)],
+        duration,
+    };
+    // A step of 0.002 T_R (2.1 ns) moves the sphere 0.04 r: the contact is resolved,
+    // so what ends beyond the floor has been pushed there, not stepped over it.
+    let config = DemConfig::default()
+        .with_friction(0.0)
+        .with_time_step(rapier_crush::TimeStep::Safety(0.002));
+    // The centre 3.2 r past where it started, 2.2 r below the floor, if nothing held it.
+    let deep = setup(3.2 * r / v);
+    let before = setup(0.5 * (z0 - r) / v);
+    type Run = fn(&ImpactSetup, DemConfig) -> Result<rapier_crush::scene::ImpactSummary, String>;
+    let runs: [(&str, Run); 2] = [
+        ("dem", |s, c| {
+            rapier_crush::scene::run_impact(s, c).map_err(|e| e.to_string())
+        }),
+        ("rapier-hertz", |s, c| {
+            rapier_crush::scene::run_impact_rapier(s, c, ContactMode::Hertz)
+                .map_err(|e| e.to_string())
+        }),
+    ];
+    for (name, run) in runs {
+        let msg = run(&deep, config).expect_err(name);
+        eprintln!("{name}: {msg}");
+        assert!(
+            msg.contains("particle 0") && msg.contains("wall 0") && msg.contains("beyond"),
+            "{name}: {msg}"
+        );
+        if let Err(e) = run(&before, config) {
+            panic!("{name}: {e}");
+        }
+    }
+}

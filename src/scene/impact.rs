@@ -9,6 +9,7 @@ use crate::particles::ParticleStore;
 use crate::scenario::ImpactSetup;
 use crate::solver::{DemConfig, DemSolver};
 use crate::stress::{octahedral_shear, particle_stresses, Lever};
+use crate::walls::WallShape;
 use serde::Serialize;
 use std::collections::HashMap;
 
@@ -87,6 +88,10 @@ pub(super) struct Open {
 }
 
 /// Runs an impact setup with the `dem` solver.
+///
+/// Stops with [`SceneError::Unstable`] if the state becomes non-finite, if a fixed step
+/// passes the contacts' stability limit, or if a particle ends the run wholly beyond a
+/// wall ([`WallShape::is_wholly_beyond`]).
 pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummary, SceneError> {
     // Episodes are tracked by index across steps, so particles must keep their order.
     let mut dem = DemSolver::new(setup.materials.clone(), config.with_spatial_sort(false));
@@ -127,6 +132,11 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         }
     }
     dem.check_finite().map_err(SceneError::Unstable)?;
+    check_contained(
+        dem.particles(),
+        dem.walls().iter().map(|w| w.shape),
+        dem.time(),
+    )?;
     close_open_episodes(&mut episodes, &open, dem.time());
     let p = dem.particles();
     Ok(ImpactSummary {
@@ -146,6 +156,28 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         kinetic_energy: [ke0, p.kinetic_energy()],
         time_step_reductions: dem.time_step_reductions(),
     })
+}
+
+/// No particle ends wholly beyond a wall (`walls`: their shapes at the end time `t`,
+/// s). Every wall is solid on its far side and a sphere there is pushed back out, but
+/// an overlap past the sphere's diameter is far outside the small-overlap Hertz law
+/// the impact is meant to measure, so the run's outcome would be silently wrong.
+pub(super) fn check_contained(
+    p: &ParticleStore,
+    walls: impl Iterator<Item = WallShape>,
+    t: f64,
+) -> Result<(), SceneError> {
+    for (w, shape) in walls.enumerate() {
+        if let Some(i) = (0..p.len()).find(|&i| shape.is_wholly_beyond(&p.position[i], p.radius[i]))
+        {
+            return Err(SceneError::Unstable(format!(
+                "particle {i} ends wholly beyond wall {w} at t = {t:.6e} s, an overlap \
+                 deeper than its diameter: the impact speed is too high for the contact \
+                 stiffness or the time step too large for the speed"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Each particle's final velocities and its peak q over the run (`max_q`, Pa).

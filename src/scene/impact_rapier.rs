@@ -5,8 +5,8 @@
 
 use super::error::SceneError;
 use super::impact::{
-    close_open_episodes, outcomes, track_contacts, ContactEpisode, ImpactSummary, Open,
-    WallOutcome, FINITE_CHECK_INTERVAL,
+    check_contained, close_open_episodes, outcomes, track_contacts, ContactEpisode, ImpactSummary,
+    Open, WallOutcome, FINITE_CHECK_INTERVAL,
 };
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::math::{Matrix, Vector};
@@ -49,6 +49,7 @@ impl ContactSource for ScenarioWalls<'_> {
 
 /// Runs an impact setup through a rapier variant. Only plane walls are available (a
 /// rapier half-space); the scenario validation rejects the others for these solvers.
+/// The same errors as [`run_impact`](super::run_impact)'s stop the run.
 pub fn run_impact_rapier(
     setup: &ImpactSetup,
     config: DemConfig,
@@ -139,7 +140,15 @@ pub fn run_impact_rapier(
         }
     }
     check_finite(&grains)?;
-    check_contained(&grains, setup)?;
+    check_contained(
+        grains.particles(),
+        setup.walls.iter().map(|w| {
+            let mut shape = w.shape;
+            shape.translate(&(w.velocity * grains.time()));
+            shape
+        }),
+        grains.time(),
+    )?;
     close_open_episodes(&mut episodes, &open, grains.time());
     let p = grains.particles();
     Ok(ImpactSummary {
@@ -165,21 +174,4 @@ fn check_finite(grains: &CrushableGrains) -> Result<(), SceneError> {
         .particles()
         .check_finite(grains.time())
         .map_err(SceneError::Unstable)
-}
-
-/// No particle wholly beyond a wall, the walls moved to the end time.
-fn check_contained(grains: &CrushableGrains, setup: &ImpactSetup) -> Result<(), SceneError> {
-    let p = grains.particles();
-    for (w, wall) in setup.walls.iter().enumerate() {
-        let mut shape = wall.shape;
-        shape.translate(&(wall.velocity * grains.time()));
-        if let Some(i) = (0..p.len()).find(|&i| shape.is_wholly_beyond(&p.position[i], p.radius[i]))
-        {
-            return Err(SceneError::Unstable(format!(
-                "particle {i} has left through wall {w} at t = {:.6e} s",
-                grains.time()
-            )));
-        }
-    }
-    Ok(())
 }
