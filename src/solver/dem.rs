@@ -274,6 +274,14 @@ impl DemSolver {
         self.list.relists()
     }
 
+    /// Each particle's skin (m) as of its last listing (a list build or a relisting):
+    /// the pair search lists particle i with every sphere within rᵢ + skinᵢ of it
+    /// (`neighbor::verlet`). `None` while the list is out of date, after particles were
+    /// added or removed; [`Self::prepare`] brings it up to date.
+    pub fn skins(&self) -> Option<&[f64]> {
+        (!self.dirty && self.list.tracks(self.particles.len())).then(|| self.list.skins())
+    }
+
     /// Number of candidate pairs in the Verlet list.
     pub fn candidate_pairs(&self) -> usize {
         self.list.len()

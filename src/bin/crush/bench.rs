@@ -15,7 +15,8 @@
 //!   from its checkpoint, breakage passes included, for `--steps` steps — how fast a run
 //!   goes at the stage it has reached (late levels: many fragments, wide size ratios);
 //! * `grid` (with `--checkpoint DIR`): the hierarchical grid's pair search alone on that
-//!   checkpoint's spheres, median of 41 searches per thread count.
+//!   checkpoint's spheres, with the search radii of the run's own list (r + skin),
+//!   median of 41 searches per thread count.
 
 use crate::in_threads;
 use anyhow::{bail, Context, Result};
@@ -59,9 +60,9 @@ pub struct BenchArgs {
     /// this stress (MPa) first, so that its next level can be timed.
     #[arg(long)]
     pub max_stress_mpa: Option<f64>,
-    /// The `checkpoint` case with these neighbour settings instead of the run's own, as
-    /// a scenario's `neighbor` block, e.g. '{"skin_floor": 0.25, "skin_cap": 1}': two
-    /// settings timed on one saved state.
+    /// The `checkpoint` and `grid` cases with these neighbour settings instead of the
+    /// run's own, as a scenario's `neighbor` block, e.g. '{"skin_floor": 0.25,
+    /// "skin_cap": 1}': two settings timed on one saved state.
     #[arg(long)]
     pub neighbor: Option<String>,
     /// Write the figures as JSON here as well.
@@ -244,12 +245,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &args.checkpoint {
+        let neighbor = args.neighbor.as_deref().map(crate::parse_neighbor);
+        let neighbor = neighbor.transpose().context("--neighbor")?;
         if wants(Case::Grid) {
-            grid_searches(dir, &thread_counts)?;
+            grid_searches(dir, neighbor.as_ref(), &thread_counts)?;
         }
         if wants(Case::Checkpoint) {
-            let neighbor = args.neighbor.as_deref().map(crate::parse_neighbor);
-            let neighbor = neighbor.transpose().context("--neighbor")?;
             for &t in &thread_counts {
                 let window = || {
                     checkpoint_window(dir, neighbor.as_ref(), args.max_stress_mpa, args.steps, t)
@@ -829,13 +830,39 @@ fn checkpoint_window(
 const GRID_SEARCHES: usize = 41;
 
 /// `grid`: the hierarchical grid's pair search alone (a list build's largest part) on
-/// the spheres of a checkpoint, with search radii of 1.1 r (the default skin), timed
-/// `GRID_SEARCHES` times per thread count. Prints the median and the fastest search.
-fn grid_searches(dir: &std::path::Path, thread_counts: &[usize]) -> Result<()> {
+/// the spheres of a checkpoint, with the search radii r + skin its solver lists with
+/// (or would with `neighbor`'s settings), timed `GRID_SEARCHES` times per thread count.
+/// Prints the skins' range, the median and the fastest search.
+fn grid_searches(
+    dir: &std::path::Path,
+    neighbor: Option<&NeighborSpec>,
+    thread_counts: &[usize],
+) -> Result<()> {
     let run = rapier_crush::scene::OedometerRun::resume(dir)
         .with_context(|| format!("resuming {}", dir.display()))?;
-    let p = run.solver().particles();
-    let search: Vec<f64> = p.radius.iter().map(|r| 1.1 * r).collect();
+    // A checkpoint taken after a breakage pass holds its fragments unlisted, and other
+    // settings need a list of their own: a prepared copy lists them as the run would.
+    let mut solver = run.solver().clone();
+    if let Some(spec) = neighbor {
+        solver.set_config(spec.apply(*solver.config()));
+    }
+    solver.prepare();
+    let p = solver.particles();
+    if p.is_empty() {
+        bail!("{} holds no particles", dir.display());
+    }
+    let skins = solver
+        .skins()
+        .context("the prepared solver's pair list is out of date")?;
+    let search: Vec<f64> = p.radius.iter().zip(skins).map(|(r, s)| r + s).collect();
+    let mut ratio: Vec<f64> = p.radius.iter().zip(skins).map(|(r, s)| s / r).collect();
+    ratio.sort_by(f64::total_cmp);
+    eprintln!(
+        "  grid: skin / r from {:.3} to {:.3}, median {:.3}",
+        ratio[0],
+        ratio[ratio.len() - 1],
+        ratio[ratio.len() / 2]
+    );
     for &t in thread_counts {
         let mut pairs = Vec::new();
         let mut ms: Vec<f64> = in_threads(Some(t), || {
