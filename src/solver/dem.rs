@@ -1561,4 +1561,17 @@ mod tests {
         assert_eq!(at(2_533), Some(MIN_BLOCK_PARTICLES));
         assert_eq!(at(20_000), Some(2_500));
     }
+
+    #[test]
+    fn skins_are_those_the_list_was_built_with_and_none_while_it_is_out_of_date() {
+        let mut dem = lattice(3);
+        let skins = dem.skins().expect("prepared").to_vec();
+        assert_eq!(skins.len(), 27);
+        assert!(skins.iter().all(|&s| s > 0.0 && s <= 1e-3), "{skins:?}");
+        assert_eq!(skins, dem.list.skins());
+        dem.add_particle(Sphere::at_rest(Vector::new(0.0, 0.0, 8e-3), 1e-3, 0));
+        assert!(dem.skins().is_none());
+        dem.prepare();
+        assert_eq!(dem.skins().map(<[f64]>::len), Some(28));
+    }
 }
