@@ -1073,6 +1073,33 @@ fn the_checkpoint_bench_times_the_level_after_a_finished_run() {
         !out.status.success() && err.contains("--max-stress-mpa"),
         "{err}"
     );
+    // The grid case searches at the radii r + skin of the run's own list, or of the
+    // list the neighbour settings given would build, and says which skins those are.
+    let grid = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "bench".as_ref(),
+            "--cases".as_ref(),
+            "grid".as_ref(),
+            "--checkpoint".as_ref(),
+            run_dir.as_os_str(),
+            "--threads".as_ref(),
+            "1".as_ref(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        let out = run_crush(&args);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{err}");
+        let skins = err
+            .lines()
+            .find(|l| l.contains("skin / r from"))
+            .unwrap_or_else(|| panic!("no skin line: {err}"))
+            .to_owned();
+        assert!(err.contains("spheres,") && err.contains("median"), "{err}");
+        skins
+    };
+    let (own, floored) = (grid(&[]), grid(&["--neighbor", r#"{"skin_floor": 0.5}"#]));
+    eprintln!("own: {own}\nfloor 0.5: {floored}");
+    assert_ne!(own, floored, "the neighbour settings change the skins");
     // The bench times a copy in memory: the run directory is left as it was.
     let run = OedometerRun::resume(&run_dir).unwrap();
     assert_eq!(run.summary().stages.len(), 2);
