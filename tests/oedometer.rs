@@ -1097,6 +1097,8 @@ fn the_checkpoint_bench_times_the_level_after_a_finished_run() {
         assert!(err.contains("spheres,") && err.contains("median"), "{err}");
         skins
     };
+    // With a floor the base skin is taken of radii clamped to the mean radius, so the
+    // unbroken grains, above the mean once one grain has broken, get a thinner skin.
     let (own, floored) = (grid(&[]), grid(&["--neighbor", r#"{"skin_floor": 0.5}"#]));
     eprintln!("own: {own}\nfloor 0.5: {floored}");
     assert_ne!(own, floored, "the neighbour settings change the skins");
