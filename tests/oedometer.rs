@@ -91,6 +91,40 @@ fn a_seated_voids_ratio_is_reached_inside_what_compaction_can_do() {
     );
 }
 
+/// A cell too small for its grains: radius expansion into it presses them into each
+/// other, and preparation refuses it, naming the field, instead of seating a sample
+/// far looser than asked. The small scenario's own cell (e = 0.85) passes the same
+/// check. The setup is changed after validation, which refuses equal spheres at this
+/// voids ratio before any run (`scenario_validation`), so this is the check every
+/// sample, graded ones too, meets at preparation.
+#[test]
+fn radius_expansion_into_too_small_a_cell_is_refused() {
+    let (s, mut setup) = small_setup();
+    setup.sample.initial_voids_ratio = Some(0.4);
+    let run = OedometerRun::prepare(
+        &setup,
+        s.common.dem_config(),
+        s.common.friction.wall,
+        s.common.seed,
+        false,
+    );
+    match run.err().expect("e = 0.4 cannot be packed") {
+        SceneError::Preparation {
+            field,
+            reason,
+            voids_ratio,
+        } => {
+            assert_eq!(field, "sample.initial_voids_ratio");
+            assert!(
+                reason.contains("e = 0.4") && reason.contains("%"),
+                "{reason}"
+            );
+            assert!((voids_ratio - 0.4).abs() < 1e-6, "{voids_ratio}");
+        }
+        other => panic!("expected a preparation error, got: {other}"),
+    }
+}
+
 /// Runs the `crush` binary.
 fn run_crush(args: &[&std::ffi::OsStr]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_crush"))

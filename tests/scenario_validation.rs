@@ -453,6 +453,38 @@ fn a_seated_voids_ratio_must_be_positive() {
     }
 }
 
+/// An initial voids ratio that would pack equal spheres to more than 60 % of the cell
+/// is refused before any run, naming the field; the paper's 0.82 and the boundary's
+/// 2/3 pass, and a graded sample is left to the overlap check of its preparation.
+#[test]
+fn an_initial_voids_ratio_too_dense_for_equal_spheres_is_refused() {
+    let text = scenario_text("silica_sand_scaled.json");
+    let from = "\"initial_voids_ratio\": 0.82";
+    assert!(text.contains(from), "test setup: {from}");
+    let with = |e: &str| text.replacen(from, &format!("\"initial_voids_ratio\": {e}"), 1);
+    for bad in ["0.1", "0.6", "0.66"] {
+        let (field, msg) = error_of(&with(bad));
+        assert_eq!(field, "sample.initial_voids_ratio", "{msg}");
+        assert!(msg.contains("60 %") && msg.contains(bad), "{msg}");
+    }
+    for good in ["0.82", "0.6667"] {
+        if let Err(e) = Scenario::from_json(&with(good)).and_then(|s| s.oedometer_setup()) {
+            panic!("e = {good}: {e}");
+        }
+    }
+    let graded = scenario_text("fig11_graded_scaled.json");
+    let grading = "\"cu\": 1.5 }";
+    assert!(graded.contains(grading), "test setup: {grading}");
+    let dense = graded.replacen(
+        grading,
+        &format!("{grading}, \"initial_voids_ratio\": 0.5"),
+        1,
+    );
+    if let Err(e) = Scenario::from_json(&dense).and_then(|s| s.oedometer_setup()) {
+        panic!("graded, e = 0.5: {e}");
+    }
+}
+
 /// `output.vtk_contacts`: the contact network is written with every ParaView frame
 /// unless the file says `false`; anything but a boolean is named.
 #[test]

@@ -51,7 +51,11 @@ pub struct SampleSpec {
     #[serde(default)]
     pub preparation_friction: f64,
     /// Voids ratio at which radius expansion ends (the paper's Table 1 gives 0.82); the
-    /// cell is shortened to give it. Default: expand to fill `oedometer.height`.
+    /// cell is shortened to give it. Default: expand to fill `oedometer.height`. Equal
+    /// spheres must not fill more than 60 % of that cell (e ≥ 2/3); any sample is refused
+    /// at preparation if expansion leaves its grains overlapping by more than 5 % of
+    /// their radius on average. Seating lets the locked-in forces out, so the sample
+    /// comes to rest looser than this (`summary.json`'s `initial_voids_ratio`).
     #[serde(default)]
     pub initial_voids_ratio: Option<f64>,
     /// Voids ratio to compact the seated sample to. Radius expansion and seating with
@@ -346,6 +350,20 @@ impl OedometerSpec {
                     100.0 * solid / cell
                 ),
             ));
+        }
+        // The cell radius expansion fills for it holds the grains at 1 / (1 + e).
+        match s.initial_voids_ratio {
+            Some(e) if s.grading.is_none() && 1.0 / (1.0 + e) > 0.6 => {
+                return Err(ScenarioError::invalid(
+                    "sample.initial_voids_ratio",
+                    format!(
+                        "e = {e} packs equal spheres to {:.0} % of the cell; more than 60 % \
+                         cannot be packed (e ≥ 2/3)",
+                        100.0 / (1.0 + e)
+                    ),
+                ));
+            }
+            _ => {}
         }
         self.strength
             .check()

@@ -7,6 +7,7 @@
 use super::error::SceneError;
 use crate::analysis::voids_ratio;
 use crate::contact_law::Damping;
+use crate::contacts::{ContactSource as _, Partner};
 use crate::math::Vector;
 use crate::packing::{insert_random, CylinderRegion};
 use crate::particles::Sphere;
@@ -20,6 +21,14 @@ use rand_distr::{Distribution as _, Normal};
 const INSERTION_SOLID_FRACTION: f64 = 0.25;
 /// Relative radius growth per growth step.
 const GROWTH_PER_STEP: f64 = 5e-5;
+/// Largest mean overlap δ / min(rᵢ, rⱼ) of the grain contacts that radius expansion may
+/// leave: the cell cannot hold its spheres without significant overlap beyond it.
+/// Expanded into the paper's cell at e = 0.82, 620 grains of 2 mm overlap by 0.59 % on
+/// average (1.8 % at most); shortened to e = 0.70 3.0 %, 0.60 5.5 %, 0.50 7.2 %; the
+/// graded sample of Fig. 11 4.0 % at 0.60 and 7.0 % at 0.50. Seating lets them out
+/// whatever they were, to e = 0.83–0.90 for all of those monodisperse cells, so a
+/// tighter cell never gives the denser sample it asks for.
+const MAX_EXPANSION_OVERLAP: f64 = 0.05;
 
 /// The particle diameters of a sample (m), deterministic for a given `rng` state.
 ///
@@ -132,6 +141,7 @@ pub fn prepare_oedometer<R: Rng>(
         area,
         solid,
     };
+    check_expansion_overlap(&dem, &cell, setup.sample.initial_voids_ratio)?;
     if let Some(target) = setup.sample.seated_voids_ratio {
         compact_frictionless(&mut dem, &cell, seating_stress, target)?;
     }
@@ -171,6 +181,53 @@ pub fn expand_radii(dem: &mut DemSolver, start_scale: f64) -> Result<(), SceneEr
         dem.scale_radii(s);
     }
     Ok(())
+}
+
+/// Refuses a packing that radius expansion could only make by pressing its spheres
+/// into each other (mean overlap above [`MAX_EXPANSION_OVERLAP`]): the cell asked for,
+/// by `initial_voids_ratio` or by the count in the full cell, is too small for them.
+fn check_expansion_overlap(
+    dem: &DemSolver,
+    cell: &Cell,
+    initial_voids_ratio: Option<f64>,
+) -> Result<(), SceneError> {
+    let (mean, max) = grain_overlaps(dem);
+    if mean <= MAX_EXPANSION_OVERLAP {
+        return Ok(());
+    }
+    let e = cell.voids_ratio(dem);
+    let (field, asked) = match initial_voids_ratio {
+        Some(asked) => ("sample.initial_voids_ratio", format!("e = {asked}")),
+        None => ("sample.count", format!("the full cell, e = {e:.4},")),
+    };
+    Err(SceneError::Preparation {
+        field,
+        reason: format!(
+            "radius expansion into {asked} pressed the grains into each other by {:.1} % of \
+             their radius on average ({:.0} % at most; more than {:.0} % is too much for a \
+             packing without significant overlap): the cell is too small for them",
+            100.0 * mean,
+            100.0 * max,
+            100.0 * MAX_EXPANSION_OVERLAP
+        ),
+        voids_ratio: e,
+    })
+}
+
+/// Mean and largest overlap δ / min(rᵢ, rⱼ) of the grain–grain contacts (0 without
+/// any).
+fn grain_overlaps(dem: &DemSolver) -> (f64, f64) {
+    let p = dem.particles();
+    let (mut n, mut sum, mut max) = (0_usize, 0.0_f64, 0.0_f64);
+    dem.for_each_contact(&mut |c| {
+        if let Partner::Particle(j) = c.partner {
+            let ratio = c.overlap / p.radius[c.particle].min(p.radius[j]);
+            n += 1;
+            sum += ratio;
+            max = max.max(ratio);
+        }
+    });
+    (sum / n.max(1) as f64, max)
 }
 
 /// Platen speed limit while seating (m/s).
