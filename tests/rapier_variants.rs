@@ -1297,22 +1297,27 @@ fn crush_resume_continues_a_rapier_hertz_oedometer() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A 1 mm quartz sphere fired at a rigid floor at 20 km/s, a speed no Hertz contact can
-/// hold to a small overlap (it would take about 4 km/s to reach δ = 2r), with the run
-/// ending while the sphere is still on its way in: `dem` and `rapier-hertz` both stop
-/// with an error that names the particle and the wall, instead of a summary of a
-/// contact deeper than the sphere. Stopped before the contact, both return a summary.
+/// A 1 mm quartz sphere reaching a rigid floor at 20 km/s, a speed no Hertz contact
+/// can hold to a small overlap (the closed form gives δ_max = 5.0 r; the check, counting
+/// a closing speed of up to 40 km/s, 8.7 r). Fired at it, the
+/// run is refused before its first step, naming the particle, by both `dem` and
+/// `rapier-hertz`. Dropped from rest under a gravity of 10⁹ m/s², which the setup check
+/// does not foresee, it gets there all the same, and the run ending while it is on its
+/// way in stops with an error naming the particle and the wall instead of a summary of
+/// a contact deeper than the sphere. Stopped before it lands, both return a summary.
 #[test]
-fn an_impact_that_ends_with_a_sphere_beyond_its_wall_is_an_error_in_both_variants() {
+fn an_impact_too_fast_for_the_contact_law_is_an_error_in_both_variants() {
     use rapier_crush::scenario::ImpactSetup;
     let quartz = Material::new(28e9, 0.25, 2650.0);
-    let (r, v) = (1e-3, 2e4);
-    let z0 = 1.0001 * r;
-    let setup = |duration| ImpactSetup {
+    let (r, v, g) = (1e-3, 2e4, 1e9);
+    // Dropped from h, it lands at √(2 g h) = v after √(2 h / g).
+    let h = v * v / (2.0 * g);
+    let fall = (2.0 * h / g).sqrt();
+    let setup = |z: f64, speed: f64, duration: f64| ImpactSetup {
         materials: vec![quartz],
         spheres: vec![Sphere {
-            velocity: Vector::new(0.0, 0.0, -v),
-            ..Sphere::at_rest(Vector::new(0.0, 0.0, z0), r, 0)
+            velocity: Vector::new(0.0, 0.0, -speed),
+            ..Sphere::at_rest(Vector::new(0.0, 0.0, z), r, 0)
         }],
         walls: vec![Wall::new(WallShape::Plane {
             point: Vector::zeros(),
@@ -1321,14 +1326,16 @@ fn an_impact_that_ends_with_a_sphere_beyond_its_wall_is_an_error_in_both_variant
         .with_material(WallMaterial::Rigid)],
         duration,
     };
-    // A step of 0.002 T_R (2.1 ns) moves the sphere 0.04 r: the contact is resolved,
-    // so what ends beyond the floor has been pushed there, not stepped over it.
-    let config = DemConfig::default()
+    // A step of 0.002 T_R (2.1 ns) moves the sphere 0.04 r at v: the contact is
+    // resolved, so what ends beyond the floor has been pushed there, not stepped over.
+    let still = DemConfig::default()
         .with_friction(0.0)
         .with_time_step(rapier_crush::TimeStep::Safety(0.002));
-    // The centre 3.2 r past where it started, 2.2 r below the floor, if nothing held it.
-    let deep = setup(3.2 * r / v);
-    let before = setup(0.5 * (z0 - r) / v);
+    let falling = still.with_gravity(Vector::new(0.0, 0.0, -g));
+    let fired = setup(1.0001 * r, v, 3.2 * r / v);
+    // The centre about 2 r below the floor at the end, if nothing held it.
+    let dropped = setup(h + r, 0.0, fall + 3.2 * r / v);
+    let landing = setup(h + r, 0.0, 0.5 * fall);
     type Run = fn(&ImpactSetup, DemConfig) -> Result<rapier_crush::scene::ImpactSummary, String>;
     let runs: [(&str, Run); 2] = [
         ("dem", |s, c| {
@@ -1340,13 +1347,19 @@ fn an_impact_that_ends_with_a_sphere_beyond_its_wall_is_an_error_in_both_variant
         }),
     ];
     for (name, run) in runs {
-        let msg = run(&deep, config).expect_err(name);
-        eprintln!("{name}: {msg}");
+        let refused = run(&fired, still).expect_err(name);
+        eprintln!("{name}, fired: {refused}");
         assert!(
-            msg.contains("particle 0") && msg.contains("wall 0") && msg.contains("beyond"),
-            "{name}: {msg}"
+            refused.contains("particles[0]") && refused.contains("press it in"),
+            "{name}: {refused}"
         );
-        if let Err(e) = run(&before, config) {
+        let beyond = run(&dropped, falling).expect_err(name);
+        eprintln!("{name}, dropped: {beyond}");
+        assert!(
+            beyond.contains("particle 0") && beyond.contains("wall 0") && beyond.contains("beyond"),
+            "{name}: {beyond}"
+        );
+        if let Err(e) = run(&landing, falling) {
             panic!("{name}: {e}");
         }
     }

@@ -5,8 +5,8 @@
 
 use super::error::SceneError;
 use super::impact::{
-    check_contained, close_open_episodes, outcomes, track_contacts, ContactEpisode, ImpactSummary,
-    Open, WallOutcome, FINITE_CHECK_INTERVAL,
+    check_contained, check_impacts_describable, close_open_episodes, outcomes, track_contacts,
+    ContactEpisode, ImpactSummary, Open, WallOutcome, FINITE_CHECK_INTERVAL,
 };
 use crate::contacts::{ContactRecord, ContactSource, Partner};
 use crate::math::{Matrix, Vector};
@@ -85,6 +85,7 @@ pub fn run_impact_rapier(
     for s in &setup.spheres {
         grains.insert_grain(&mut world, *s);
     }
+    check_impacts_describable(grains.particles(), &setup.materials, &setup.walls)?;
     let ke0 = grains.particles().kinetic_energy();
     let (mut episodes, mut open): (Vec<ContactEpisode>, HashMap<(usize, Partner), Open>) =
         (Vec::new(), HashMap::new());
