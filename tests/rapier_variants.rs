@@ -1350,7 +1350,7 @@ fn an_impact_too_fast_for_the_contact_law_is_an_error_in_both_variants() {
         let refused = run(&fired, still).expect_err(name);
         eprintln!("{name}, fired: {refused}");
         assert!(
-            refused.contains("particles[0]") && refused.contains("press it in"),
+            refused.contains("particles[0]") && refused.contains("press the sphere in"),
             "{name}: {refused}"
         );
         let beyond = run(&dropped, falling).expect_err(name);

@@ -485,6 +485,21 @@ fn an_initial_voids_ratio_too_dense_for_equal_spheres_is_refused() {
     }
 }
 
+/// An impact too fast for any contact law here, its closed-form overlap past the
+/// sphere's radius, is refused before any run, naming the particle's velocity: the
+/// shipped glass pair at 10 m/s each passes, at 3 km/s (one of them) it does not.
+#[test]
+fn an_impact_deeper_than_the_radius_is_refused() {
+    let text = scenario_text("impact_two_spheres.json");
+    let from = "\"velocity\": [10.0, 0.0, 0.0]";
+    assert!(text.contains(from), "test setup: {from}");
+    Scenario::from_json(&text).unwrap();
+    let fast = text.replacen(from, "\"velocity\": [3.0e3, 0.0, 0.0]", 1);
+    let (field, msg) = error_of(&fast);
+    assert_eq!(field, "particles[0].velocity", "{msg}");
+    assert!(msg.contains("press the sphere in by"), "{msg}");
+}
+
 /// `output.vtk_contacts`: the contact network is written with every ParaView frame
 /// unless the file says `false`; anything but a boolean is named.
 #[test]

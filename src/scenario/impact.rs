@@ -3,7 +3,8 @@
 
 use super::common::{finite_vector, non_negative, positive, Common};
 use super::error::ScenarioError;
-use crate::material::Material;
+use crate::contact_law::hertz::HertzImpact;
+use crate::material::{EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
 use crate::neighbor::hgrid;
 use crate::particles::Sphere;
@@ -112,6 +113,50 @@ pub struct ImpactSetup {
     pub duration: f64,
 }
 
+/// Largest closed-form peak overlap of an impact, as a fraction of the radius. Past it
+/// the sphere's centre would reach its partner's surface, where no contact law here
+/// holds: the 20 mm glass spheres of `impact_two_spheres.json`, sent at each other at
+/// 3 × 10⁴ m/s with the file's step (δ_max = 17 r by the closed form), overlapped by
+/// 1.5 r in the run and came apart through each other, and at 10⁹ m/s they passed
+/// through each other without a contact; both runs had returned a summary.
+const MAX_IMPACT_OVERLAP: f64 = 1.0;
+
+impl ImpactSetup {
+    /// The first sphere an impact could press in deeper than `MAX_IMPACT_OVERLAP` (1) of
+    /// its radius, with the reason. For sphere i the closing speed is at most
+    /// |vᵢ| + v_max, v_max the fastest sphere or wall, and its head-on impact on a rigid
+    /// wall at that speed ([`HertzImpact`], its own mass and radius) gives the bound:
+    /// an elastic partner at that speed is pressed in less. Gravity's later gain in
+    /// speed is not counted; the scenes check at the end that no sphere lies wholly
+    /// beyond a wall.
+    pub fn too_deep_impact(&self) -> Option<(usize, String)> {
+        let fastest = self
+            .spheres
+            .iter()
+            .map(|s| s.velocity.norm())
+            .chain(self.walls.iter().map(|w| w.velocity.norm()))
+            .fold(0.0, f64::max);
+        self.spheres.iter().enumerate().find_map(|(i, s)| {
+            let v = s.velocity.norm() + fastest;
+            let material = &self.materials[s.material];
+            let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3);
+            let e_eff = EffectiveModuli::with_wall(material, &WallMaterial::Rigid).young;
+            let depth = HertzImpact::new(mass, s.radius, e_eff, v).max_overlap / s.radius;
+            (v > 0.0 && depth > MAX_IMPACT_OVERLAP).then(|| {
+                (
+                    i,
+                    format!(
+                        "an impact at up to {v:.3e} m/s would press the sphere in by {depth:.2} \
+                         of its radius (Hertz: δ_max = (15 m v² / (16 E* √r))^{{2/5}}), beyond \
+                         the {MAX_IMPACT_OVERLAP} r where its centre meets the partner's \
+                         surface and no contact law here holds"
+                    ),
+                )
+            })
+        })
+    }
+}
+
 fn unit(field: &str, v: &[f64; 3]) -> Result<Vector, ScenarioError> {
     finite_vector(field, v)?;
     let v = Vector::from(*v);
@@ -172,12 +217,19 @@ impl ImpactSpec {
                 }
             }
         }
-        Ok(ImpactSetup {
+        let setup = ImpactSetup {
             materials,
             spheres,
             walls,
             duration: self.duration,
-        })
+        };
+        if let Some((i, why)) = setup.too_deep_impact() {
+            return Err(ScenarioError::invalid(
+                format!("particles[{i}].velocity"),
+                why,
+            ));
+        }
+        Ok(setup)
     }
 }
 

@@ -3,28 +3,18 @@
 //! octahedral shear stress.
 
 use super::error::SceneError;
-use crate::contact_law::hertz::HertzImpact;
 use crate::contacts::{ContactSource, Partner};
-use crate::material::{EffectiveModuli, Material, WallMaterial};
 use crate::math::{Matrix, Vector};
 use crate::particles::ParticleStore;
 use crate::scenario::ImpactSetup;
 use crate::solver::{DemConfig, DemSolver};
 use crate::stress::{octahedral_shear, particle_stresses, Lever};
-use crate::walls::{Wall, WallShape};
+use crate::walls::WallShape;
 use serde::Serialize;
 use std::collections::HashMap;
 
 /// How often (in steps) the state is checked for non-finite values.
 pub(super) const FINITE_CHECK_INTERVAL: u64 = 1000;
-
-/// Largest closed-form peak overlap of an impact, as a fraction of the radius. Past it
-/// the sphere's centre would reach its partner's surface, where no contact law here
-/// holds: the 20 mm glass spheres of `impact_two_spheres.json`, sent at each other at
-/// 3 × 10⁴ m/s with the file's step (δ_max = 17 r by the closed form), overlapped by
-/// 1.5 r in the run and came apart through each other, and at 10⁹ m/s they passed
-/// through each other without a contact; both runs had returned a summary.
-pub(super) const MAX_IMPACT_OVERLAP: f64 = 1.0;
 
 /// One contact from first touch to separation.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -100,7 +90,7 @@ pub(super) struct Open {
 /// Runs an impact setup with the `dem` solver.
 ///
 /// Stops with [`SceneError::Unstable`] before the first step if the setup's speeds could
-/// press a sphere in deeper than its radius (the Hertz closed form, [`HertzImpact`]),
+/// press a sphere in deeper than its radius ([`ImpactSetup::too_deep_impact`]),
 /// and while running if the state becomes non-finite, if a fixed step passes the
 /// contacts' stability limit, or if a particle ends the run wholly beyond a wall
 /// ([`WallShape::is_wholly_beyond`]).
@@ -114,7 +104,7 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         dem.add_wall(*w);
     }
     dem.prepare();
-    check_impacts_describable(dem.particles(), &setup.materials, &setup.walls)?;
+    check_impacts_describable(setup)?;
     let ke0 = dem.particles().kinetic_energy();
     let mut episodes: Vec<ContactEpisode> = Vec::new();
     let mut open: HashMap<(usize, Partner), Open> = HashMap::new();
@@ -171,42 +161,14 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
     })
 }
 
-/// Refuses an impact no contact law here describes: for particle i the closing speed
-/// is at most |vᵢ| + v_max, v_max the fastest particle or wall, and its head-on impact
-/// on a rigid wall at that speed ([`HertzImpact`], its own mass and radius) must
-/// overlap by at most [`MAX_IMPACT_OVERLAP`] r. The rigid wall and the summed speeds
-/// err on the safe side: an equal elastic sphere at that speed overlaps less. Gravity's
-/// later gain in speed is not counted; [`check_contained`] catches what it leads to.
-/// A step too coarse for the impact is the stability limit's to catch
-/// (`DemSolver::enforce_stability`).
-pub(super) fn check_impacts_describable(
-    p: &ParticleStore,
-    materials: &[Material],
-    walls: &[Wall],
-) -> Result<(), SceneError> {
-    let fastest = (0..p.len())
-        .map(|i| p.velocity[i].norm())
-        .chain(walls.iter().map(|w| w.velocity.norm()))
-        .fold(0.0, f64::max);
-    for i in 0..p.len() {
-        let (v, r) = (p.velocity[i].norm() + fastest, p.radius[i]);
-        if v == 0.0 {
-            continue;
-        }
-        let e_eff =
-            EffectiveModuli::with_wall(&materials[p.material[i]], &WallMaterial::Rigid).young;
-        let impact = HertzImpact::new(p.mass[i], r, e_eff, v);
-        let depth = impact.max_overlap / r;
-        if depth > MAX_IMPACT_OVERLAP {
-            return Err(SceneError::Unstable(format!(
-                "particles[{i}]: an impact at up to {v:.3e} m/s would press it in by \
-                 {depth:.2} of its radius (Hertz: δ_max = (15 m v² / (16 E* √r))^{{2/5}}), \
-                 beyond the {MAX_IMPACT_OVERLAP} r where its centre meets the partner's \
-                 surface and no contact law here holds"
-            )));
-        }
+/// Refuses a setup an impact of which no contact law here describes
+/// ([`ImpactSetup::too_deep_impact`]): a library caller's setup has not been through
+/// a scenario's validation.
+pub(super) fn check_impacts_describable(setup: &ImpactSetup) -> Result<(), SceneError> {
+    match setup.too_deep_impact() {
+        Some((i, why)) => Err(SceneError::Unstable(format!("particles[{i}]: {why}"))),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// No particle ends wholly beyond a wall (`walls`: their shapes at the end time `t`,

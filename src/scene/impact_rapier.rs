@@ -85,7 +85,7 @@ pub fn run_impact_rapier(
     for s in &setup.spheres {
         grains.insert_grain(&mut world, *s);
     }
-    check_impacts_describable(grains.particles(), &setup.materials, &setup.walls)?;
+    check_impacts_describable(setup)?;
     let ke0 = grains.particles().kinetic_energy();
     let (mut episodes, mut open): (Vec<ContactEpisode>, HashMap<(usize, Partner), Open>) =
         (Vec::new(), HashMap::new());
