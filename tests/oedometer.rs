@@ -45,28 +45,13 @@ fn a_seated_voids_ratio_is_reached_inside_what_compaction_can_do() {
     setup.sample.initial_voids_ratio = Some(1.0);
     let mut refusal = |asked: f64, says: &str| -> f64 {
         setup.sample.seated_voids_ratio = Some(asked);
-        let run = OedometerRun::prepare(
-            &setup,
-            s.common.dem_config(),
-            s.common.friction.wall,
-            s.common.seed,
-            false,
+        let (field, reason, voids_ratio) = preparation_refusal(&s, &setup);
+        assert_eq!(field, "sample.seated_voids_ratio");
+        assert!(
+            reason.contains(&format!("{says} at e = {voids_ratio:.4}")),
+            "the reason should quote the voids ratio found, {voids_ratio:.4}: {reason}"
         );
-        match run.err().expect("this voids ratio cannot be reached") {
-            SceneError::Preparation {
-                field,
-                reason,
-                voids_ratio,
-            } => {
-                assert_eq!(field, "sample.seated_voids_ratio");
-                assert!(
-                    reason.contains(&format!("{says} at e = {voids_ratio:.4}")),
-                    "the reason should quote the voids ratio found, {voids_ratio:.4}: {reason}"
-                );
-                voids_ratio
-            }
-            other => panic!("expected a preparation error, got: {other}"),
-        }
+        voids_ratio
     };
     let jammed = refusal(0.3, "jammed");
     let first = refusal(2.0, "Pa");
@@ -101,26 +86,31 @@ fn a_seated_voids_ratio_is_reached_inside_what_compaction_can_do() {
 fn radius_expansion_into_too_small_a_cell_is_refused() {
     let (s, mut setup) = small_setup();
     setup.sample.initial_voids_ratio = Some(0.4);
+    let (field, reason, voids_ratio) = preparation_refusal(&s, &setup);
+    assert_eq!(field, "sample.initial_voids_ratio");
+    assert!(
+        reason.contains("e = 0.4") && reason.contains("%"),
+        "{reason}"
+    );
+    assert!((voids_ratio - 0.4).abs() < 1e-6, "{voids_ratio}");
+}
+
+/// The preparation error `setup` must end in: its field, its reason and the voids
+/// ratio the packing reached instead.
+fn preparation_refusal(s: &Scenario, setup: &OedometerSetup) -> (&'static str, String, f64) {
     let run = OedometerRun::prepare(
-        &setup,
+        setup,
         s.common.dem_config(),
         s.common.friction.wall,
         s.common.seed,
         false,
     );
-    match run.err().expect("e = 0.4 cannot be packed") {
+    match run.err().expect("preparation must refuse this setup") {
         SceneError::Preparation {
             field,
             reason,
             voids_ratio,
-        } => {
-            assert_eq!(field, "sample.initial_voids_ratio");
-            assert!(
-                reason.contains("e = 0.4") && reason.contains("%"),
-                "{reason}"
-            );
-            assert!((voids_ratio - 0.4).abs() < 1e-6, "{voids_ratio}");
-        }
+        } => (field, reason, voids_ratio),
         other => panic!("expected a preparation error, got: {other}"),
     }
 }
