@@ -95,6 +95,7 @@ pub(super) struct Open {
 /// contacts' stability limit, or if a particle ends the run wholly beyond a wall
 /// ([`WallShape::is_wholly_beyond`]).
 pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummary, SceneError> {
+    check_impacts_describable(setup)?;
     // Episodes are tracked by index across steps, so particles must keep their order.
     let mut dem = DemSolver::new(setup.materials.clone(), config.with_spatial_sort(false));
     for s in &setup.spheres {
@@ -104,7 +105,6 @@ pub fn run_impact(setup: &ImpactSetup, config: DemConfig) -> Result<ImpactSummar
         dem.add_wall(*w);
     }
     dem.prepare();
-    check_impacts_describable(setup)?;
     let ke0 = dem.particles().kinetic_energy();
     let mut episodes: Vec<ContactEpisode> = Vec::new();
     let mut open: HashMap<(usize, Partner), Open> = HashMap::new();

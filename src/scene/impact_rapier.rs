@@ -55,6 +55,7 @@ pub fn run_impact_rapier(
     config: DemConfig,
     mode: ContactMode,
 ) -> Result<ImpactSummary, SceneError> {
+    check_impacts_describable(setup)?;
     let mut world = PhysicsWorld::new();
     world.gravity = to_rapier(&config.gravity);
     let mut grains = CrushableGrains::new(
@@ -85,7 +86,6 @@ pub fn run_impact_rapier(
     for s in &setup.spheres {
         grains.insert_grain(&mut world, *s);
     }
-    check_impacts_describable(setup)?;
     let ke0 = grains.particles().kinetic_energy();
     let (mut episodes, mut open): (Vec<ContactEpisode>, HashMap<(usize, Partner), Open>) =
         (Vec::new(), HashMap::new());
