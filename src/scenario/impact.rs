@@ -7,7 +7,7 @@ use crate::contact_law::hertz::HertzImpact;
 use crate::material::{EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
 use crate::neighbor::hgrid;
-use crate::particles::Sphere;
+use crate::particles::{sphere_volume, Sphere};
 use crate::walls::{Wall, WallShape};
 use serde::{Deserialize, Serialize};
 
@@ -138,11 +138,14 @@ impl ImpactSetup {
             .fold(0.0, f64::max);
         self.spheres.iter().enumerate().find_map(|(i, s)| {
             let v = s.velocity.norm() + fastest;
+            if v == 0.0 {
+                return None;
+            }
             let material = &self.materials[s.material];
-            let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3);
+            let mass = material.density * sphere_volume(s.radius);
             let e_eff = EffectiveModuli::with_wall(material, &WallMaterial::Rigid).young;
             let depth = HertzImpact::new(mass, s.radius, e_eff, v).max_overlap / s.radius;
-            (v > 0.0 && depth > MAX_IMPACT_OVERLAP).then(|| {
+            (depth > MAX_IMPACT_OVERLAP).then(|| {
                 (
                     i,
                     format!(

@@ -10,6 +10,11 @@ use crate::strength::StrengthModel;
 use crate::stress::Lever;
 use serde::{Deserialize, Serialize};
 
+/// Largest solid fraction of its cell that radius expansion can pack equal spheres to
+/// (random close packing is about 0.64), for the count in the full cell and for the
+/// cell `sample.initial_voids_ratio` shortens it to alike.
+const MAX_SOLID_FRACTION: f64 = 0.6;
+
 /// The cell: a rigid cylinder with a fixed bottom and a moving top platen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -52,7 +57,7 @@ pub struct SampleSpec {
     pub preparation_friction: f64,
     /// Voids ratio at which radius expansion ends (the paper's Table 1 gives 0.82); the
     /// cell is shortened to give it. Default: expand to fill `oedometer.height`. Equal
-    /// spheres must not fill more than 60 % of that cell (e ≥ 2/3); any sample is refused
+    /// spheres must not fill more than 60 % of that cell (e ≥ 0.667); any sample is refused
     /// at preparation if expansion leaves its grains overlapping by more than 5 % of
     /// their radius on average. Seating lets the locked-in forces out, so the sample
     /// comes to rest looser than this (`summary.json`'s `initial_voids_ratio`).
@@ -341,29 +346,29 @@ impl OedometerSpec {
         }
         let solid = s.count as f64 * std::f64::consts::PI / 6.0 * largest.powi(3);
         let cell = std::f64::consts::PI * 0.25 * g.diameter * g.diameter * g.height;
-        if s.grading.is_none() && solid > 0.6 * cell {
+        let limit = 100.0 * MAX_SOLID_FRACTION;
+        if s.grading.is_none() && solid > MAX_SOLID_FRACTION * cell {
             return Err(ScenarioError::invalid(
                 "sample.count",
                 format!(
-                    "{} particles fill {:.0} % of the cell; more than 60 % cannot be packed",
+                    "{} particles fill {:.0} % of the cell; more than {limit:.0} % cannot be packed",
                     s.count,
                     100.0 * solid / cell
                 ),
             ));
         }
         // The cell radius expansion fills for it holds the grains at 1 / (1 + e).
-        match s.initial_voids_ratio {
-            Some(e) if s.grading.is_none() && 1.0 / (1.0 + e) > 0.6 => {
-                return Err(ScenarioError::invalid(
-                    "sample.initial_voids_ratio",
-                    format!(
-                        "e = {e} packs equal spheres to {:.0} % of the cell; more than 60 % \
-                         cannot be packed (e ≥ 2/3)",
-                        100.0 / (1.0 + e)
-                    ),
-                ));
-            }
-            _ => {}
+        let too_dense = |e: &f64| s.grading.is_none() && 1.0 / (1.0 + e) > MAX_SOLID_FRACTION;
+        if let Some(e) = s.initial_voids_ratio.filter(too_dense) {
+            return Err(ScenarioError::invalid(
+                "sample.initial_voids_ratio",
+                format!(
+                    "e = {e} packs equal spheres to {:.0} % of the cell; more than {limit:.0} % \
+                     cannot be packed (e ≥ {:.3})",
+                    100.0 / (1.0 + e),
+                    1.0 / MAX_SOLID_FRACTION - 1.0
+                ),
+            ));
         }
         self.strength
             .check()
