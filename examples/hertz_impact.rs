@@ -25,7 +25,7 @@ fn main() {
     let config = DemConfig::default().with_time_step(TimeStep::Safety(0.02));
     let summary = run_impact(&setup, config).expect("a stable run");
 
-    let m = glass.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = glass.sphere_mass(r);
     let e = EffectiveModuli::between(&glass, &glass).young;
     let theory = HertzImpact::new(effective_mass(m, m), effective_radius(r, r), e, 2.0 * v);
     let c = &summary.contacts[0];

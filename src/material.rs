@@ -36,6 +36,11 @@ impl Material {
         )
     }
 
+    /// Mass ρ (4/3) π r³ of a sphere of this material with radius `radius` (m), in kg.
+    pub fn sphere_mass(&self, radius: f64) -> f64 {
+        self.density * crate::particles::sphere_volume(radius)
+    }
+
     /// Young's modulus E = 2G(1 + ν) (Pa).
     pub fn young_modulus(&self) -> f64 {
         2.0 * self.shear_modulus * (1.0 + self.poisson_ratio)

@@ -94,7 +94,7 @@ impl ParticleStore {
 
     /// Appends a sphere, computing its mass from `materials`, and returns its index.
     pub fn push(&mut self, sphere: Sphere, materials: &[Material]) -> usize {
-        let mass = materials[sphere.material].density * sphere_volume(sphere.radius);
+        let mass = materials[sphere.material].sphere_mass(sphere.radius);
         self.push_with_mass(sphere, mass)
     }
 

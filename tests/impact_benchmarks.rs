@@ -25,10 +25,6 @@ fn alumina() -> Material {
     Material::from_young(3.8e11, 0.23, 4000.0)
 }
 
-fn mass(m: &Material, r: f64) -> f64 {
-    m.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
-}
-
 fn rel(a: f64, b: f64) -> f64 {
     (a / b - 1.0).abs()
 }
@@ -42,7 +38,7 @@ fn binary(
     safety: f64,
 ) -> (ImpactSummary, HertzImpact) {
     let gap = 1e-5;
-    let (ma, mb) = (mass(&a.0, a.1), mass(&b.0, b.1));
+    let (ma, mb) = (a.0.sphere_mass(a.1), b.0.sphere_mass(b.1));
     // Zero total momentum.
     let (va, vb) = (v * mb / (ma + mb), -v * ma / (ma + mb));
     let setup = ImpactSetup {
@@ -102,7 +98,7 @@ fn test1_identical_spheres_match_hertz() {
 fn unequal_spheres_match_hertz_and_conserve_momentum() {
     let (s, t) = binary((glass(), 0.010), (limestone(), 0.004), 5.0, 0.02);
     assert_matches_hertz(&s, &t, 0.01);
-    let (ma, mb) = (mass(&glass(), 0.010), mass(&limestone(), 0.004));
+    let (ma, mb) = (glass().sphere_mass(0.010), limestone().sphere_mass(0.004));
     let p = Vector::from(s.particles[0].velocity) * ma + Vector::from(s.particles[1].velocity) * mb;
     assert!(p.norm() < 1e-12 * ma * 5.0, "momentum {p:?}");
     let relative =
@@ -126,7 +122,7 @@ fn on_plane(
 ) -> ImpactSummary {
     let gap = 1e-6;
     let e = EffectiveModuli::with_wall(&m, &wall).young;
-    let t = HertzImpact::new(mass(&m, r), r, e, -v.z);
+    let t = HertzImpact::new(m.sphere_mass(r), r, e, -v.z);
     let setup = ImpactSetup {
         materials: vec![m],
         spheres: vec![Sphere {
@@ -153,7 +149,7 @@ fn test2_sphere_on_rigid_plane_matches_hertz() {
         let v = Vector::new(0.0, 0.0, -0.2);
         let s = on_plane(m, 0.10, v, WallMaterial::Rigid, 0.0, Damping::None, 0.02);
         let t = HertzImpact::new(
-            mass(&m, 0.10),
+            m.sphere_mass(0.10),
             0.10,
             EffectiveModuli::with_wall(&m, &WallMaterial::Rigid).young,
             0.2,
@@ -169,7 +165,7 @@ fn sphere_on_elastic_wall_uses_both_materials() {
     let v = Vector::new(0.0, 0.0, -0.2);
     let s = on_plane(m, 0.10, v, wall, 0.0, Damping::None, 0.02);
     let t = HertzImpact::new(
-        mass(&m, 0.10),
+        m.sphere_mass(0.10),
         0.10,
         EffectiveModuli::with_wall(&m, &wall).young,
         0.2,
@@ -311,7 +307,7 @@ fn convergence_order_is_at_least_two() {
     let m = al_alloy();
     let (r, v) = (0.01, 1.0);
     let t = HertzImpact::new(
-        mass(&m, r),
+        m.sphere_mass(r),
         r,
         EffectiveModuli::with_wall(&m, &WallMaterial::Rigid).young,
         v,

@@ -146,7 +146,7 @@ fn run(
 #[test]
 fn rapier_hertz_sphere_sphere_impact_matches_hertz_theory() {
     let (g, r, v) = (glass(), 0.01, 0.2);
-    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = g.sphere_mass(r);
     let theory = HertzImpact::new(
         effective_mass(m, m),
         effective_radius(r, r),
@@ -174,7 +174,7 @@ fn rapier_hertz_sphere_sphere_impact_matches_hertz_theory() {
 #[test]
 fn rapier_hertz_sphere_wall_impact_matches_hertz_theory() {
     let (g, r, v) = (glass(), 0.01, 0.2);
-    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = g.sphere_mass(r);
     let e = EffectiveModuli::with_wall(&g, &WallMaterial::Rigid).young;
     let theory = HertzImpact::new(m, r, e, v);
     let got = sphere_wall(ContactMode::Hertz, v);
@@ -199,7 +199,7 @@ fn rapier_hertz_sphere_wall_impact_matches_hertz_theory() {
 #[test]
 fn rapier_native_departs_from_hertz_and_stays_bounded() {
     let (g, r, v) = (glass(), 0.01, 0.2);
-    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = g.sphere_mass(r);
     let e = EffectiveModuli::with_wall(&g, &WallMaterial::Rigid).young;
     let theory = HertzImpact::new(m, r, e, v);
     let got = sphere_wall(ContactMode::Native, v);
@@ -296,7 +296,8 @@ fn weigh_scaled_grains(mode: Option<ContactMode>, alpha: f64, steps: usize) -> (
 #[test]
 fn density_scaling_keeps_the_true_weight_in_every_variant() {
     let g = 9.81;
-    let m = 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9;
+    // The grains `weigh_scaled_grains` drops: quartz spheres of 1 mm radius.
+    let m = Material::new(28e9, 0.25, 2650.0).sphere_mass(1e-3);
     for mode in [None, Some(ContactMode::Hertz), Some(ContactMode::Native)] {
         let (fall, _, s) = weigh_scaled_grains(mode, 0.0, 200);
         assert!(rel(s, 9.0) < 1e-9, "{mode:?}: mass scale {s}");
@@ -615,7 +616,7 @@ fn the_impact_scenario_agrees_between_dem_and_rapier_hertz() {
     .unwrap();
     let g = Material::new(2.0e10, 0.2, 2800.0);
     let (r, v) = (0.01, 20.0);
-    let m = g.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = g.sphere_mass(r);
     let theory = HertzImpact::new(
         effective_mass(m, m),
         effective_radius(r, r),

@@ -34,7 +34,7 @@ fn drop(m: Material, r: f64, v: f64, time_step: TimeStep) -> Result<ImpactSummar
         duration: 0.0,
     };
     let hertz = rapier_crush::contact_law::hertz::HertzImpact::new(
-        m.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3),
+        m.sphere_mass(r),
         r,
         rapier_crush::material::EffectiveModuli::with_wall(&m, &WallMaterial::Rigid).young,
         v,

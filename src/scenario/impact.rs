@@ -7,7 +7,7 @@ use crate::contact_law::hertz::HertzImpact;
 use crate::material::{EffectiveModuli, Material, WallMaterial};
 use crate::math::Vector;
 use crate::neighbor::hgrid;
-use crate::particles::{sphere_volume, Sphere};
+use crate::particles::Sphere;
 use crate::walls::{Wall, WallShape};
 use serde::{Deserialize, Serialize};
 
@@ -142,7 +142,7 @@ impl ImpactSetup {
                 return None;
             }
             let material = &self.materials[s.material];
-            let mass = material.density * sphere_volume(s.radius);
+            let mass = material.sphere_mass(s.radius);
             let e_eff = EffectiveModuli::with_wall(material, &WallMaterial::Rigid).young;
             let depth = HertzImpact::new(mass, s.radius, e_eff, v).max_overlap / s.radius;
             (depth > MAX_IMPACT_OVERLAP).then(|| {

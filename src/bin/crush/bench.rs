@@ -688,7 +688,7 @@ fn expand_poly20k() -> Result<DemSolver> {
         .collect();
     let solid: f64 = radii
         .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .map(|&r| rapier_crush::particles::sphere_volume(r))
         .sum();
     let area = std::f64::consts::PI * CYLINDER_RADIUS * CYLINDER_RADIUS;
     let height = solid / 0.62 / area;

@@ -135,7 +135,7 @@ fn median(mut values: Vec<f64>) -> f64 {
 fn impacts(short: bool) -> Result<Vec<Point>> {
     let glass = Material::from_young(4.8e10, 0.2, 2800.0);
     let (r, v): (f64, f64) = (0.01, 1.0);
-    let m = glass.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let m = glass.sphere_mass(r);
     let theory = HertzImpact::new(
         m,
         r,
