@@ -12,6 +12,7 @@ mod oedometer;
 mod oedometer_rapier;
 mod platen;
 mod preparation;
+mod programme;
 mod single_particle;
 #[cfg(feature = "rapier")]
 mod single_particle_rapier;

@@ -10,6 +10,7 @@ use super::level::{
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
+use super::programme::{load_levels, LevelRun};
 use crate::analysis::{
     analyse_compression, contact_statistics, fractal_dimension, percent_passing, standard_sieves,
     voids_ratio, CompressionAnalysis, FractalFit, RankContacts,
@@ -153,6 +154,10 @@ pub struct OedometerSummary {
     pub halted: bool,
 }
 
+/// The grading of one recorded level: its vertical stress (Pa) and the percent by mass
+/// passing each sieve of the run.
+pub(super) type LevelGrading = (f64, Vec<f64>);
+
 /// The stress targets: increments up to `max`, then back down if `unload`.
 pub(super) fn targets(increment: f64, max: f64, unload: bool) -> Vec<f64> {
     let n = (max / increment + 1e-9).floor() as usize;
@@ -227,7 +232,7 @@ pub struct OedometerRun {
     sieves: Vec<f64>,
     summary: OedometerSummary,
     /// Percent passing at each recorded level, with its vertical stress (Pa).
-    gradings: Vec<(f64, Vec<f64>)>,
+    gradings: Vec<LevelGrading>,
     /// The level being loaded, if one was left part-way (absent in version 3).
     #[serde(default)]
     level: Option<LevelProgress>,
@@ -432,66 +437,7 @@ impl OedometerRun {
         max_levels: Option<usize>,
         progress: bool,
     ) -> Result<&OedometerSummary, SceneError> {
-        let (mut compression, mut psd) =
-            rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
-        let loading = self.setup.loading;
-        let (all, first, last) = levels_to_load(&loading, &self.summary, max_levels);
-        let clock = Instant::now();
-        let wall_before = self.summary.wall_time[1];
-        let wall_now = || wall_before + clock.elapsed().as_secs_f64();
-        for (level, &target) in all.iter().enumerate().take(last).skip(first) {
-            let held = loop {
-                match self.hold(target, u64::MAX, Some(PASSES_PER_REPORT), progress)? {
-                    LevelOutcome::Ended(held) => break held,
-                    LevelOutcome::Paused => {
-                        self.summary.wall_time[1] = wall_now();
-                        self.save(dir)?;
-                        if self.stop_requested() {
-                            return Err(self.interrupted(dir));
-                        }
-                    }
-                }
-            };
-            let wall = wall_now();
-            let stage = record_stage(
-                &self.dem,
-                &self.layer,
-                self.platen,
-                self.area,
-                self.solid,
-                target,
-                held,
-                wall,
-            );
-            let mut records = Records {
-                summary: &mut self.summary,
-                gradings: &mut self.gradings,
-                sieves: &self.sieves,
-                mass0: self.mass0,
-            };
-            let ending = (level + 1 == all.len(), held.halted);
-            records.push(
-                dir,
-                (&mut compression, &mut psd),
-                stage,
-                self.dem.particles(),
-                ending,
-            )?;
-            #[cfg(any(feature = "vtk", feature = "plot"))]
-            if self.setup.output.wants_frame(level, all.len(), target) {
-                self.write_frames_at(dir, target)?;
-            }
-            if progress {
-                print_progress(&self.summary.stages, all.len() - level - 1);
-            }
-            self.save(dir)?;
-            if held.halted {
-                if progress {
-                    print_halt(self.summary.stages.last(), loading.halt_size_ratio);
-                }
-                break;
-            }
-        }
+        load_levels(self, dir, max_levels, progress)?;
         Ok(&self.summary)
     }
 
@@ -556,13 +502,70 @@ impl OedometerRun {
         }
         Ok(outcome)
     }
+}
 
-    /// Whether the flag given to [`Self::stop_on`] is set.
+impl LevelRun for OedometerRun {
+    fn loading(&self) -> LoadingSpec {
+        self.setup.loading
+    }
+
+    fn records(&self) -> (&OedometerSummary, &[LevelGrading], &[f64]) {
+        (&self.summary, &self.gradings, &self.sieves)
+    }
+
+    fn set_wall_time(&mut self, seconds: f64) {
+        self.summary.wall_time[1] = seconds;
+    }
+
+    fn hold_target(&mut self, target: f64, progress: bool) -> Result<LevelOutcome, SceneError> {
+        self.hold(target, u64::MAX, Some(PASSES_PER_REPORT), progress)
+    }
+
+    fn record(
+        &mut self,
+        dir: &Path,
+        tables: (&mut Table, &mut Table),
+        (level, all): (usize, &[f64]),
+        held: Held,
+        wall: f64,
+    ) -> Result<(), SceneError> {
+        let target = all[level];
+        let dem = &self.dem;
+        let cell = CellState {
+            particles: dem.particles(),
+            contacts: dem,
+            platen_force: dem.walls()[self.platen].force.z,
+            platen_height: platen_height(dem, self.platen),
+            time: dem.time(),
+            steps: dem.steps(),
+            time_step: dem.dt(),
+            breakages: self.layer.events().len(),
+            gravity: dem.config().gravity,
+        };
+        let stage = stage_of(&cell, (self.area, self.solid), target, held, wall);
+        let mut records = Records {
+            summary: &mut self.summary,
+            gradings: &mut self.gradings,
+            sieves: &self.sieves,
+            mass0: self.mass0,
+        };
+        let ending = (level + 1 == all.len(), held.halted);
+        records.push(dir, tables, stage, self.dem.particles(), ending)?;
+        #[cfg(any(feature = "vtk", feature = "plot"))]
+        if self.setup.output.wants_frame(level, all.len(), target) {
+            self.write_frames_at(dir, target)?;
+        }
+        Ok(())
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), SceneError> {
+        OedometerRun::save(self, dir)
+    }
+
     fn stop_requested(&self) -> bool {
         stop_asked(self.stop.as_deref())
     }
 
-    /// The error of a run stopped on its flag, its checkpoint written into `dir`.
     fn interrupted(&self, dir: &Path) -> SceneError {
         SceneError::Interrupted {
             checkpoint: dir.join(CHECKPOINT_FILE).display().to_string(),
@@ -577,7 +580,7 @@ impl OedometerRun {
 pub(super) struct Records<'a> {
     pub(super) summary: &'a mut OedometerSummary,
     /// Percent passing at each recorded level, with its vertical stress (Pa).
-    pub(super) gradings: &'a mut Vec<(f64, Vec<f64>)>,
+    pub(super) gradings: &'a mut Vec<LevelGrading>,
     /// Sieve sizes of the gradings (m).
     pub(super) sieves: &'a [f64],
     /// The sample's initial mass (kg), against which the mass error is measured.
@@ -671,7 +674,7 @@ pub(super) fn extend_loading(
 pub(super) fn rewrite_tables(
     dir: &Path,
     stages: &[Stage],
-    gradings: &[(f64, Vec<f64>)],
+    gradings: &[LevelGrading],
     sieves: &[f64],
 ) -> Result<(Table, Table), SceneError> {
     let mut compression = Table::create(&dir.join("compression.csv"), &COMPRESSION_COLUMNS)?;
@@ -940,31 +943,6 @@ pub(super) fn stage_of(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn record_stage(
-    dem: &DemSolver,
-    layer: &CrushingLayer,
-    platen: usize,
-    area: f64,
-    solid: f64,
-    target: f64,
-    held: Held,
-    wall_time: f64,
-) -> Stage {
-    let cell = CellState {
-        particles: dem.particles(),
-        contacts: dem,
-        platen_force: dem.walls()[platen].force.z,
-        platen_height: platen_height(dem, platen),
-        time: dem.time(),
-        steps: dem.steps(),
-        time_step: dem.dt(),
-        breakages: layer.events().len(),
-        gravity: dem.config().gravity,
-    };
-    stage_of(&cell, (area, solid), target, held, wall_time)
-}
-
 #[cfg(feature = "plot")]
 pub(super) mod plots {
     //! The figures of a run: the paper's Figs 5, 6, 18, 19, 20, 21, 22 and 23 for this
@@ -1057,7 +1035,7 @@ pub(super) mod plots {
         dir: &Path,
         s: &OedometerSummary,
         sieves: &[f64],
-        gradings: &[(f64, Vec<f64>)],
+        gradings: &[super::LevelGrading],
     ) -> Result<(), SceneError> {
         let line = |f: &dyn Fn(&super::Stage) -> Option<(f64, f64)>| -> Vec<(f64, f64)> {
             s.stages.iter().filter_map(f).collect()

@@ -10,20 +10,21 @@
 use super::error::SceneError;
 #[cfg(any(feature = "vtk", feature = "plot"))]
 use super::frames::last_recorded_target;
-use super::level::stop_asked;
+use super::level::{stop_asked, LevelOutcome};
 use super::oedometer::{
-    extend_loading, levels_to_load, past_size_ratio, print_halt, print_progress, rewrite_tables,
-    sieves_for, stage_of, CellState, Held, OedometerSummary, Records, SEATING_FRACTION,
+    extend_loading, past_size_ratio, sieves_for, stage_of, CellState, Held, LevelGrading,
+    OedometerSummary, Records, SEATING_FRACTION,
 };
 use super::platen::PlatenServo;
 use super::preparation::{platen_height, prepare_oedometer};
+use super::programme::{load_levels, LevelRun};
 use crate::analysis::{voids_ratio, CompressionAnalysis};
 use crate::contacts::Partner;
 use crate::io::Table;
 use crate::math::Vector;
 use crate::rapier::convert::to_rapier;
 use crate::rapier::{ContactMode, CrushableGrains, GrainsConfig};
-use crate::scenario::OedometerSetup;
+use crate::scenario::{LoadingSpec, OedometerSetup};
 use crate::solver::DemConfig;
 use rand::SeedableRng;
 use rapier3d_f64::pipeline::PhysicsWorld;
@@ -85,7 +86,7 @@ pub struct OedometerRapierRun {
     sieves: Vec<f64>,
     summary: OedometerSummary,
     /// Percent passing at each recorded level, with its vertical stress (Pa).
-    gradings: Vec<(f64, Vec<f64>)>,
+    gradings: Vec<LevelGrading>,
     /// The level being loaded, if one was left part-way.
     level: Option<RapierLevel>,
     /// The flag that asks [`Self::run`] to stop (see [`Self::stop_on`]); not part of
@@ -239,76 +240,8 @@ impl OedometerRapierRun {
         max_levels: Option<usize>,
         progress: bool,
     ) -> Result<&OedometerSummary, SceneError> {
-        let (mut compression, mut psd) =
-            rewrite_tables(dir, &self.summary.stages, &self.gradings, &self.sieves)?;
-        let loading = self.setup.loading;
-        let (all, first, last) = levels_to_load(&loading, &self.summary, max_levels);
-        let clock = Instant::now();
-        let wall_before = self.summary.wall_time[1];
-        for (level, &target) in all.iter().enumerate().take(last).skip(first) {
-            let Some(held) = self.hold_level(target)? else {
-                self.summary.wall_time[1] = wall_before + clock.elapsed().as_secs_f64();
-                self.save(dir)?;
-                return Err(SceneError::Interrupted {
-                    checkpoint: dir.join(RAPIER_CHECKPOINT_FILE).display().to_string(),
-                    levels: self.summary.stages.len(),
-                    passes: self.passes_in_progress().unwrap_or(0),
-                });
-            };
-            let wall = wall_before + clock.elapsed().as_secs_f64();
-            self.record(dir, (&mut compression, &mut psd), level, &all, held, wall)?;
-            if progress {
-                print_progress(&self.summary.stages, all.len() - level - 1);
-            }
-            self.save(dir)?;
-            if held.halted {
-                if progress {
-                    print_halt(self.summary.stages.last(), loading.halt_size_ratio);
-                }
-                break;
-            }
-        }
+        load_levels(self, dir, max_levels, progress)?;
         Ok(&self.summary)
-    }
-
-    /// Records the level `level` of the programme `all` (target stresses, Pa), just
-    /// held: its rows, frames, summary and plots.
-    fn record(
-        &mut self,
-        dir: &Path,
-        tables: (&mut Table, &mut Table),
-        level: usize,
-        all: &[f64],
-        held: Held,
-        wall: f64,
-    ) -> Result<(), SceneError> {
-        let (target, levels) = (all[level], all.len());
-        let g = &self.cell.grains;
-        let state = CellState {
-            particles: g.particles(),
-            contacts: g.contact_source(),
-            platen_force: g.walls()[PLATEN].force.z,
-            platen_height: g.walls()[PLATEN].shape.origin().z,
-            time: g.time(),
-            steps: self.cell.steps,
-            time_step: self.cell.world.integration_parameters.dt,
-            breakages: g.layer().map_or(0, |l| l.events().len()),
-            gravity: self.gravity,
-        };
-        let stage = stage_of(&state, (self.area, self.solid), target, held, wall);
-        let mut records = Records {
-            summary: &mut self.summary,
-            gradings: &mut self.gradings,
-            sieves: &self.sieves,
-            mass0: self.mass0,
-        };
-        let ending = (level + 1 == levels, held.halted);
-        records.push(dir, tables, stage, g.particles(), ending)?;
-        #[cfg(any(feature = "vtk", feature = "plot"))]
-        if self.setup.output.wants_frame(level, levels, target) {
-            self.write_frames_at(dir, target)?;
-        }
-        Ok(())
     }
 
     /// Writes the pictures of the last recorded level into `dir` again, from the state
@@ -350,14 +283,15 @@ impl OedometerRapierRun {
     /// The `dem` oedometer's level protocol on the rapier cell: servo to `target`, and
     /// at every breakage pass the layer runs test whether nothing broke, the stress is
     /// within tolerance and the platen is at rest. Returns how the level was held, or
-    /// `None` if a stop was asked for first, the level left in progress.
-    fn hold_level(&mut self, target: f64) -> Result<Option<Held>, SceneError> {
+    /// [`LevelOutcome::Paused`] if a stop was asked for first, the level left in
+    /// progress.
+    fn hold_level(&mut self, target: f64) -> Result<LevelOutcome, SceneError> {
         let loading = self.setup.loading;
         let (cell, servo, area) = (&mut self.cell, &mut self.servo, self.area);
         let level = self.level.get_or_insert_with(RapierLevel::default);
         loop {
             if stop_asked(self.stop.as_deref()) {
-                return Ok(None);
+                return Ok(LevelOutcome::Paused);
             }
             let g = &mut cell.grains;
             let stress = g.walls()[PLATEN].force.z / area;
@@ -404,8 +338,81 @@ impl OedometerRapierRun {
                     halted,
                 };
                 self.level = None;
-                return Ok(Some(held));
+                return Ok(LevelOutcome::Ended(held));
             }
+        }
+    }
+}
+
+impl LevelRun for OedometerRapierRun {
+    fn loading(&self) -> LoadingSpec {
+        self.setup.loading
+    }
+
+    fn records(&self) -> (&OedometerSummary, &[LevelGrading], &[f64]) {
+        (&self.summary, &self.gradings, &self.sieves)
+    }
+
+    fn set_wall_time(&mut self, seconds: f64) {
+        self.summary.wall_time[1] = seconds;
+    }
+
+    /// The level's loop pauses only when a stop is asked for: a `rapier-hertz` run
+    /// writes its checkpoint inside a level then and never on a schedule.
+    fn hold_target(&mut self, target: f64, _progress: bool) -> Result<LevelOutcome, SceneError> {
+        self.hold_level(target)
+    }
+
+    fn record(
+        &mut self,
+        dir: &Path,
+        tables: (&mut Table, &mut Table),
+        (level, all): (usize, &[f64]),
+        held: Held,
+        wall: f64,
+    ) -> Result<(), SceneError> {
+        let (target, levels) = (all[level], all.len());
+        let g = &self.cell.grains;
+        let state = CellState {
+            particles: g.particles(),
+            contacts: g.contact_source(),
+            platen_force: g.walls()[PLATEN].force.z,
+            platen_height: g.walls()[PLATEN].shape.origin().z,
+            time: g.time(),
+            steps: self.cell.steps,
+            time_step: self.cell.world.integration_parameters.dt,
+            breakages: g.layer().map_or(0, |l| l.events().len()),
+            gravity: self.gravity,
+        };
+        let stage = stage_of(&state, (self.area, self.solid), target, held, wall);
+        let mut records = Records {
+            summary: &mut self.summary,
+            gradings: &mut self.gradings,
+            sieves: &self.sieves,
+            mass0: self.mass0,
+        };
+        let ending = (level + 1 == levels, held.halted);
+        records.push(dir, tables, stage, g.particles(), ending)?;
+        #[cfg(any(feature = "vtk", feature = "plot"))]
+        if self.setup.output.wants_frame(level, levels, target) {
+            self.write_frames_at(dir, target)?;
+        }
+        Ok(())
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), SceneError> {
+        OedometerRapierRun::save(self, dir)
+    }
+
+    fn stop_requested(&self) -> bool {
+        stop_asked(self.stop.as_deref())
+    }
+
+    fn interrupted(&self, dir: &Path) -> SceneError {
+        SceneError::Interrupted {
+            checkpoint: dir.join(RAPIER_CHECKPOINT_FILE).display().to_string(),
+            levels: self.summary.stages.len(),
+            passes: self.passes_in_progress().unwrap_or(0),
         }
     }
 }
